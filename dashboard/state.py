@@ -1,0 +1,76 @@
+"""The one state object each browser session shares between the dashboard's views."""
+
+from __future__ import annotations
+
+import param
+
+from model.ga import GeneticAlgorithm
+from model.problem import SuspensionProblem
+from model.pso import ParticleSwarm
+from model.result import OptimizationResult
+from model.road import Bump, RandomRoad
+from model.vehicle import QuarterCar
+
+REFERENCE_PRESETS = {"Paper GA (Sun 2007)": "sun2007_ga", "Paper PSO": "paper_pso"}
+
+
+class AppState(param.Parameterized):
+    """Everything a session's views read and write.
+
+    The sub-objects are created per instance (never shared between sessions) and are
+    updated in place (``car.param.update(...)``), so widgets bound to them stay bound.
+    """
+
+    car = param.ClassSelector(class_=QuarterCar, doc="The quarter-car design being inspected.")
+    bump = param.ClassSelector(class_=Bump, doc="The bump of the time-domain analysis.")
+    road = param.ClassSelector(class_=RandomRoad, doc="The random road of the PSD analysis.")
+    problem = param.ClassSelector(
+        class_=SuspensionProblem, doc="The optimisation problem (bounds, objective, constraint)."
+    )
+    algorithm = param.Selector(
+        objects=["pso", "ga"], default="pso", doc="Which optimiser Run starts."
+    )
+    pso = param.ClassSelector(class_=ParticleSwarm, doc="Particle-swarm settings.")
+    ga = param.ClassSelector(class_=GeneticAlgorithm, doc="Genetic-algorithm settings.")
+    result = param.ClassSelector(
+        class_=OptimizationResult, allow_None=True, doc="The last finished (or stopped) run."
+    )
+    max_evaluations = param.Integer(
+        default=2_000_000,
+        bounds=(1_000, None),
+        doc="Cap on one run's objective evaluations (particles x iterations).",
+    )
+    message = param.String(default="", doc="A readable status or error message for the page.")
+
+    def __init__(self, **params):
+        params.setdefault("car", QuarterCar())
+        params.setdefault("bump", Bump())
+        params.setdefault("road", RandomRoad())
+        params.setdefault("problem", SuspensionProblem())
+        params.setdefault("pso", ParticleSwarm())
+        params.setdefault("ga", GeneticAlgorithm())
+        super().__init__(**params)
+
+    @property
+    def optimizer(self) -> ParticleSwarm | GeneticAlgorithm:
+        """The settings object of the selected algorithm."""
+        return self.pso if self.algorithm == "pso" else self.ga
+
+    def reference_designs(self) -> dict[str, QuarterCar]:
+        """The paper's GA and PSO designs, and the last optimum once there is one."""
+        references = {
+            label: QuarterCar.preset(name, mb=self.car.mb, mw=self.car.mw)
+            for label, name in REFERENCE_PRESETS.items()
+        }
+        if self.result is not None:
+            references["Last optimum"] = QuarterCar.from_design(
+                self.result.x, mb=self.car.mb, mw=self.car.mw
+            )
+        return references
+
+    def apply_result(self) -> None:
+        """Copy the last optimum into the inspected design (every view follows)."""
+        if self.result is None:
+            self.message = "No optimisation result to apply yet."
+            return
+        self.car.param.update(**self.result.x)
