@@ -1,0 +1,550 @@
+"""Pure functions from model results to Bokeh figures and pandas tables.
+
+Nothing here needs a server or a session: the live dashboard and the static HTML export
+(``dashboard/export.py``) build the same figures from the same functions. Every figure
+reads its data from a named ``ColumnDataSource``; the returned bundles
+(:class:`TimeHistoryFigures`, :class:`FrequencyFigures`, :class:`RmsBars`) update those
+sources in place (``set_response``), so the live page never rebuilds a figure.
+
+Display units (the only place they appear): road and SWS in mm, body acceleration in m/s^2,
+tyre loads in kN, PSDs in the squares of those per Hz, frequencies in Hz.
+
+Public functions (signatures kept stable for the export helper)::
+
+    time_history_figures(responses: Mapping[str, TimeResponse]) -> TimeHistoryFigures
+    psd_figures(responses: Mapping[str, FrequencyResponse]) -> FrequencyFigures
+    rms_bars(responses: Mapping[str, FrequencyResponse]) -> RmsBars
+    design_metrics(car, response, f_lo=9.8, f_hi=10.2) -> dict[str, float]
+    metrics_frame(metrics_by_design, reference=GA_LABEL) -> pandas.DataFrame
+    format_metrics_frame(frame) -> pandas.DataFrame          (strings, for display)
+    road_friendliness_frame(responses: Mapping[str, FrequencyResponse]) -> pandas.DataFrame
+    design_color(label) -> str
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from bokeh.layouts import gridplot
+from bokeh.models import (
+    ColumnDataSource,
+    CustomJS,
+    FactorRange,
+    FixedTicker,
+    HoverTool,
+    Legend,
+    LegendItem,
+    PrintfTickFormatter,
+    Span,
+)
+from bokeh.palettes import Category10_10
+from bokeh.plotting import figure
+
+CURRENT_LABEL = "Current design"
+GA_LABEL = "Paper GA (Sun 2007)"
+PSO_LABEL = "Paper PSO"
+OPTIMUM_LABEL = "Last optimum"
+
+DESIGN_COLORS = {
+    CURRENT_LABEL: "#0b3d91",
+    GA_LABEL: "#d95f02",
+    PSO_LABEL: "#1b9e77",
+    OPTIMUM_LABEL: "#7b3294",
+}
+"""Fixed colours of the designs the dashboard always shows (other labels cycle Category10)."""
+
+ROAD_COLOR = "#555555"
+
+MM_PER_M = 1e3
+KN_PER_N = 1e-3
+
+TIME_CHANNELS = {
+    # key: (title, y-axis label, TimeResponse attribute, display scale)
+    "road": ("Road profile under the tyre", "x_r (mm)", "road", MM_PER_M),
+    "ba": ("Body acceleration (BA)", "BA (m/s²)", "body_acc", 1.0),
+    "sws": ("Suspension working space (SWS)", "SWS (mm)", "sws", MM_PER_M),
+    "dtl": ("Dynamic tyre load (DTL)", "DTL (kN)", "dtl", KN_PER_N),
+}
+"""Time-history panels in display order."""
+
+PSD_CHANNELS = {
+    # key: (title, y-axis label, FrequencyResponse.psd key, display scale of the PSD)
+    "road": ("Road displacement PSD", "S_xr (mm²/Hz)", "road", MM_PER_M**2),
+    "ba": ("Body acceleration PSD", "S_BA ((m/s²)²/Hz)", "ba", 1.0),
+    "sws": ("Suspension working space PSD", "S_SWS (mm²/Hz)", "sws", MM_PER_M**2),
+    "dtl": ("Dynamic tyre load PSD", "S_DTL (kN²/Hz)", "dtl", KN_PER_N**2),
+}
+
+RMS_CHANNELS = {
+    # key: (title, axis label, FrequencyResponse.rms key, display scale)
+    "ba": ("RMS body acceleration", "m/s²", "ba", 1.0),
+    "sws": ("RMS suspension working space", "mm", "sws", MM_PER_M),
+    "dtl": ("RMS dynamic tyre load", "kN", "dtl", KN_PER_N),
+}
+
+PSD_FREQUENCY_TICKS = [0.1, 0.25, 0.5, 1, 2, 5, 10, 20, 50, 100]
+
+TOOLS = "pan,xwheel_zoom,box_zoom,reset,save"
+
+# JavaScript that mirrors a renderer's visibility onto the same design's renderers in the
+# other panels, so one legend click hides a design everywhere (works in static HTML too).
+_MIRROR_VISIBILITY_JS = """
+for (const r of others) {
+    if (r.visible !== cb_obj.visible) { r.visible = cb_obj.visible }
+}
+"""
+
+
+def design_color(label: str) -> str:
+    """The colour of a design's lines and bars (stable across figures)."""
+    if label in DESIGN_COLORS:
+        return DESIGN_COLORS[label]
+    return Category10_10[sum(label.encode()) % len(Category10_10)]
+
+
+def _line_style(label: str) -> dict:
+    if label == CURRENT_LABEL:
+        return {"line_width": 2.6, "line_alpha": 1.0}
+    return {"line_width": 1.6, "line_alpha": 0.85, "line_dash": "dashed"}
+
+
+def source_name(kind: str, label: str) -> str:
+    """Name of a data source, for finding it in a Bokeh document (e.g. in browser tests)."""
+    return f"{kind}:{label}"
+
+
+# ---------------------------------------------------------------------------- time domain
+def time_history_data(response) -> dict[str, np.ndarray]:
+    """Columns ``t`` (s), ``ba`` (m/s^2), ``sws`` (mm), ``dtl`` (kN) of a ``TimeResponse``."""
+    data = {"t": np.asarray(response.t, dtype=float)}
+    for key, (_title, _axis, attribute, scale) in TIME_CHANNELS.items():
+        if key != "road":
+            data[key] = np.asarray(getattr(response, attribute), dtype=float) * scale
+    return data
+
+
+def road_history_data(response) -> dict[str, np.ndarray]:
+    """Columns ``t`` (s) and ``road`` (mm) of a ``TimeResponse``."""
+    return {
+        "t": np.asarray(response.t, dtype=float),
+        "road": np.asarray(response.road, dtype=float) * MM_PER_M,
+    }
+
+
+@dataclass(eq=False)
+class TimeHistoryFigures:
+    """Road, BA, SWS and DTL against time for several designs, on a shared time axis.
+
+    ``sources[label]`` holds one design's columns (see :func:`time_history_data`),
+    ``road_source`` the road, ``cursors`` one vertical ``Span`` per panel (a time cursor the
+    animation moves), ``figures[key]`` the four panels and ``layout`` their grid.
+    """
+
+    figures: dict[str, figure]
+    sources: dict[str, ColumnDataSource]
+    road_source: ColumnDataSource
+    cursors: list[Span]
+    layout: object
+    renderers: dict[str, list] = field(default_factory=dict)
+
+    def set_response(self, label: str, response) -> None:
+        """Show ``response`` (a ``TimeResponse``) as design ``label``, adding it if new."""
+        if label in self.sources:
+            self.sources[label].data = time_history_data(response)
+        else:
+            self._add_design(label, response)
+        self.road_source.data = road_history_data(response)
+
+    def remove(self, label: str) -> None:
+        """Hide design ``label`` (its lines stay, empty, so the layout does not change)."""
+        if label in self.sources:
+            self.sources[label].data = {key: [] for key in self.sources[label].data}
+
+    def _add_design(self, label: str, response) -> None:
+        source = ColumnDataSource(time_history_data(response), name=source_name("time", label))
+        self.sources[label] = source
+        color = design_color(label)
+        renderers = []
+        for key in ("ba", "sws", "dtl"):
+            renderer = self.figures[key].line(
+                "t", key, source=source, color=color, name=f"{label}:{key}",
+                **_line_style(label),
+            )
+            renderers.append(renderer)
+            if label == CURRENT_LABEL:
+                self.figures[key].add_tools(
+                    HoverTool(
+                        renderers=[renderer],
+                        mode="vline",
+                        tooltips=[("t", "@t{0.000} s"), (label, f"@{key}{{0.00}}")],
+                    )
+                )
+        legend = self.figures["ba"].select_one({"type": Legend})
+        legend.items.append(LegendItem(label=label, renderers=[renderers[0]]))
+        for renderer in renderers:
+            others = [r for r in renderers if r is not renderer]
+            renderer.js_on_change("visible", CustomJS(args={"others": others},
+                                                      code=_MIRROR_VISIBILITY_JS))
+        self.renderers[label] = renderers
+
+
+def _time_figure(key: str, x_range=None) -> figure:
+    title, axis, _attribute, _scale = TIME_CHANNELS[key]
+    options = {"x_range": x_range} if x_range is not None else {}
+    fig = figure(
+        title=title,
+        height=230,
+        sizing_mode="stretch_width",
+        min_width=320,
+        tools=TOOLS,
+        active_scroll=None,
+        x_axis_label="time (s)",
+        y_axis_label=axis,
+        toolbar_location="right",
+        name=f"time_figure:{key}",
+        **options,
+    )
+    fig.toolbar.logo = None
+    fig.title.text_font_size = "11pt"
+    return fig
+
+
+def time_history_figures(responses: Mapping[str, object]) -> TimeHistoryFigures:
+    """Four time-history panels (road, BA, SWS, DTL) for ``responses``: label -> TimeResponse.
+
+    The first response gives the road. Lines of the ``"Current design"`` are solid and bold,
+    the others dashed; clicking a legend entry (on the BA panel) hides that design in all
+    panels. Each panel carries a time cursor (``Span``) at t = 0.
+    """
+    if not responses:
+        raise ValueError("time_history_figures needs at least one response")
+    first = next(iter(responses.values()))
+    road_fig = _time_figure("road")
+    figures = {"road": road_fig}
+    for key in ("ba", "sws", "dtl"):
+        figures[key] = _time_figure(key, x_range=road_fig.x_range)
+    road_source = ColumnDataSource(road_history_data(first), name=source_name("time", "road"))
+    road_line = road_fig.line("t", "road", source=road_source, color=ROAD_COLOR, line_width=2)
+    road_fig.add_layout(
+        Legend(items=[LegendItem(label="bump profile", renderers=[road_line])],
+               orientation="horizontal", location="top_left", click_policy="hide"),
+        "above",
+    )
+    figures["ba"].add_layout(
+        Legend(items=[], orientation="horizontal", location="top_left", click_policy="hide",
+               label_text_font_size="9pt"),
+        "above",
+    )
+    cursors = []
+    for fig in figures.values():
+        cursor = Span(location=0.0, dimension="height", line_color="#c0392b",
+                      line_width=1.5, line_alpha=0.8, name="time_cursor")
+        fig.add_layout(cursor)
+        cursors.append(cursor)
+    layout = gridplot(
+        [[figures["road"], figures["ba"]], [figures["sws"], figures["dtl"]]],
+        sizing_mode="stretch_width",
+        toolbar_location="right",
+        merge_tools=True,
+    )
+    bundle = TimeHistoryFigures(
+        figures=figures, sources={}, road_source=road_source, cursors=cursors, layout=layout
+    )
+    for label, response in responses.items():
+        bundle.set_response(label, response)
+    bundle.road_source.data = road_history_data(first)
+    return bundle
+
+
+# ---------------------------------------------------------------------------- frequency domain
+def psd_data(response) -> dict[str, np.ndarray]:
+    """Columns ``f`` (Hz) and the PSDs ``road, ba, sws, dtl`` in display units per Hz."""
+    data = {"f": np.asarray(response.f, dtype=float)}
+    for key, (_title, _axis, psd_key, scale) in PSD_CHANNELS.items():
+        data[key] = np.asarray(response.psd[psd_key], dtype=float) * scale
+    return data
+
+
+@dataclass(eq=False)
+class FrequencyFigures:
+    """Log-log PSDs (road, BA, SWS, DTL) of several designs under one random road."""
+
+    figures: dict[str, figure]
+    sources: dict[str, ColumnDataSource]
+    layout: object
+    renderers: dict[str, list] = field(default_factory=dict)
+
+    def set_response(self, label: str, response) -> None:
+        """Show ``response`` (a ``FrequencyResponse``) as design ``label``, adding it if new."""
+        if label in self.sources:
+            self.sources[label].data = psd_data(response)
+            return
+        source = ColumnDataSource(psd_data(response), name=source_name("psd", label))
+        self.sources[label] = source
+        color = design_color(label)
+        renderers = []
+        for key, fig in self.figures.items():
+            if key == "road" and self.renderers:
+                continue  # the road PSD is the same for every design: draw it once
+            style = ({"color": ROAD_COLOR, "line_width": 2} if key == "road"
+                     else {"color": color, **_line_style(label)})
+            renderers.append(fig.line("f", key, source=source, name=f"{label}:{key}", **style))
+        design_renderers = [r for r in renderers if not r.name.endswith(":road")]
+        legend = self.figures["ba"].select_one({"type": Legend})
+        legend.items.append(LegendItem(label=label, renderers=[design_renderers[0]]))
+        for renderer in design_renderers:
+            others = [r for r in design_renderers if r is not renderer]
+            renderer.js_on_change("visible", CustomJS(args={"others": others},
+                                                      code=_MIRROR_VISIBILITY_JS))
+        self.renderers[label] = renderers
+
+    def remove(self, label: str) -> None:
+        """Empty design ``label``'s lines."""
+        if label in self.sources:
+            self.sources[label].data = {key: [] for key in self.sources[label].data}
+
+
+def _psd_figure(key: str, x_range=None) -> figure:
+    title, axis, _psd_key, _scale = PSD_CHANNELS[key]
+    options = {"x_range": x_range} if x_range is not None else {}
+    fig = figure(
+        title=title,
+        height=230,
+        sizing_mode="stretch_width",
+        min_width=320,
+        x_axis_type="log",
+        y_axis_type="log",
+        tools=TOOLS.replace("xwheel_zoom", "wheel_zoom"),
+        active_scroll=None,
+        x_axis_label="frequency (Hz)",
+        y_axis_label=axis,
+        name=f"psd_figure:{key}",
+        **options,
+    )
+    fig.xaxis.ticker = FixedTicker(ticks=PSD_FREQUENCY_TICKS)
+    fig.xaxis.formatter = PrintfTickFormatter(format="%g")
+    fig.toolbar.logo = None
+    fig.title.text_font_size = "11pt"
+    return fig
+
+
+def psd_figures(responses: Mapping[str, object]) -> FrequencyFigures:
+    """Log-log PSD panels (road, BA, SWS, DTL) for ``responses``: label -> FrequencyResponse."""
+    if not responses:
+        raise ValueError("psd_figures needs at least one response")
+    road_fig = _psd_figure("road")
+    figures = {"road": road_fig}
+    for key in ("ba", "sws", "dtl"):
+        figures[key] = _psd_figure(key, x_range=road_fig.x_range)
+    figures["ba"].add_layout(
+        Legend(items=[], orientation="horizontal", location="top_left", click_policy="hide",
+               label_text_font_size="9pt"),
+        "above",
+    )
+    road_fig.add_layout(
+        Legend(items=[], orientation="horizontal", location="top_left"), "above"
+    )
+    layout = gridplot(
+        [[figures["road"], figures["ba"]], [figures["sws"], figures["dtl"]]],
+        sizing_mode="stretch_width",
+        toolbar_location="right",
+        merge_tools=True,
+    )
+    bundle = FrequencyFigures(figures=figures, sources={}, layout=layout)
+    for label, response in responses.items():
+        bundle.set_response(label, response)
+    road_renderer = next(r for r in road_fig.renderers if r.name.endswith(":road"))
+    road_fig.select_one({"type": Legend}).items.append(
+        LegendItem(label="road input", renderers=[road_renderer])
+    )
+    return bundle
+
+
+def rms_data(responses: Mapping[str, object]) -> dict[str, list]:
+    """Columns ``design``, ``color`` and RMS ``ba`` (m/s^2), ``sws`` (mm), ``dtl`` (kN)."""
+    labels = list(responses)
+    data: dict[str, list] = {"design": labels, "color": [design_color(x) for x in labels]}
+    for key, (_title, _axis, rms_key, scale) in RMS_CHANNELS.items():
+        data[key] = [float(responses[x].rms[rms_key]) * scale for x in labels]
+    return data
+
+
+@dataclass(eq=False)
+class RmsBars:
+    """One bar chart per channel (BA, SWS, DTL): the RMS of each design under the road."""
+
+    figures: dict[str, figure]
+    source: ColumnDataSource
+    layout: object
+
+    def update(self, responses: Mapping[str, object]) -> None:
+        """Replace the bars by those of ``responses`` (label -> FrequencyResponse)."""
+        data = rms_data(responses)
+        for fig in self.figures.values():
+            if list(fig.x_range.factors) != data["design"]:
+                fig.x_range.factors = data["design"]
+        self.source.data = data
+
+
+def rms_bars(responses: Mapping[str, object]) -> RmsBars:
+    """RMS BA, SWS and DTL per design as three bar charts (label -> FrequencyResponse)."""
+    data = rms_data(responses)
+    source = ColumnDataSource(data, name="rms_bars")
+    figures = {}
+    for key, (title, axis, _rms_key, _scale) in RMS_CHANNELS.items():
+        fig = figure(
+            title=title,
+            x_range=FactorRange(factors=data["design"]),
+            height=240,
+            sizing_mode="stretch_width",
+            min_width=220,
+            tools="save",
+            y_axis_label=axis,
+            name=f"rms_figure:{key}",
+        )
+        fig.toolbar.logo = None
+        fig.vbar(x="design", top=key, width=0.7, color="color", source=source, alpha=0.9)
+        tooltips = [("design", "@design"), (title, f"@{key}{{0.000}} {axis}")]
+        fig.add_tools(HoverTool(tooltips=tooltips))
+        fig.y_range.start = 0
+        fig.xaxis.major_label_orientation = math.pi / 8
+        fig.xgrid.grid_line_color = None
+        figures[key] = fig
+    layout = gridplot([list(figures.values())], sizing_mode="stretch_width",
+                      toolbar_location=None)
+    return RmsBars(figures=figures, source=source, layout=layout)
+
+
+def road_friendliness_frame(responses: Mapping[str, object]) -> pd.DataFrame:
+    """Per design: RMS DTL (kN), static tyre load (kN), dynamic load coefficient (%) and the
+    fourth-power road damage factor (relative to a static load, 1 = no dynamic loading)."""
+    rows = {
+        label: {
+            "RMS DTL (kN)": float(r.rms["dtl"]) * KN_PER_N,
+            "static tyre load (kN)": float(r.static_tyre_load) * KN_PER_N,
+            "dynamic load coefficient (%)": 100.0 * float(r.dynamic_load_coefficient),
+            "road damage factor (4th power)": float(r.road_damage_factor),
+        }
+        for label, r in responses.items()
+    }
+    frame = pd.DataFrame.from_dict(rows, orient="index")
+    frame.index.name = "design"
+    return frame
+
+
+# ---------------------------------------------------------------------------- metrics
+METRIC_ROWS = {
+    # key in design_metrics -> display row label (with unit)
+    "max_abs_dtl": "max |DTL| (kN)",
+    "ptp_dtl": "peak-to-peak DTL (kN)",
+    "ptp_body_acc": "peak-to-peak BA (m/s²)",
+    "ptp_sws": "peak-to-peak SWS (mm)",
+    "rms_dtl": "RMS DTL (kN)",
+    "rms_body_acc": "RMS BA (m/s²)",
+    "rms_sws": "RMS SWS (mm)",
+    "settling_time": "settling time after the bump (s)",
+    "cycles": "cycles after the bump",
+    "unsprung_frequency": "unsprung natural frequency (Hz)",
+    "constraint_holds": "frequency constraint holds",
+}
+"""Rows of the metrics table, in order."""
+
+_METRIC_SCALES = {
+    "max_abs_dtl": KN_PER_N, "ptp_dtl": KN_PER_N, "rms_dtl": KN_PER_N,
+    "ptp_sws": MM_PER_M, "rms_sws": MM_PER_M,
+}
+
+
+def design_metrics(car, response, f_lo: float = 9.8, f_hi: float = 10.2) -> dict[str, float]:
+    """Display-unit metrics of one design's bump response (keys of :data:`METRIC_ROWS`).
+
+    ``car`` is the ``QuarterCar``, ``response`` its ``TimeResponse``; ``[f_lo, f_hi]`` (Hz) is
+    the band the unsprung natural frequency must lie in. Loads in kN, SWS in mm.
+    """
+    metrics = response.metrics().to_dict()
+    row = {}
+    for key in METRIC_ROWS:
+        if key in metrics:
+            row[key] = float(metrics[key]) * _METRIC_SCALES.get(key, 1.0)
+    frequency = float(car.unsprung_natural_frequency)
+    row["unsprung_frequency"] = frequency
+    row["constraint_holds"] = bool(f_lo <= frequency <= f_hi)
+    return row
+
+
+def percent_change(value: float, reference: float) -> float:
+    """100 (value - reference) / |reference|, NaN when the reference is 0 or not finite."""
+    if not np.isfinite(reference) or reference == 0 or not np.isfinite(value):
+        return float("nan")
+    return 100.0 * (value - reference) / abs(reference)
+
+
+def change_column(label: str) -> str:
+    """Name of the '% change vs the GA design' column of design ``label``."""
+    return f"{label}: change vs GA (%)"
+
+
+def metrics_frame(
+    metrics_by_design: Mapping[str, Mapping[str, float]], reference: str | None = GA_LABEL
+) -> pd.DataFrame:
+    """The metrics table: one row per metric (:data:`METRIC_ROWS` labels), one column per
+    design, and after each non-reference design a column of its % change vs ``reference``.
+
+    Values are numbers in display units (loads kN, SWS mm); the constraint row holds bools.
+    """
+    columns: dict[str, list] = {}
+    reference_row = metrics_by_design.get(reference) if reference else None
+    for label, row in metrics_by_design.items():
+        columns[label] = [row.get(key, float("nan")) for key in METRIC_ROWS]
+        if reference_row is not None and label != reference:
+            columns[change_column(label)] = [
+                float("nan") if key in ("constraint_holds",)
+                else percent_change(float(row.get(key, float("nan"))),
+                                    float(reference_row.get(key, float("nan"))))
+                for key in METRIC_ROWS
+            ]
+    frame = pd.DataFrame(columns, index=list(METRIC_ROWS.values()), dtype=object)
+    frame.index.name = "metric"
+    return frame
+
+
+def _format_value(value) -> str:
+    if isinstance(value, bool | np.bool_):
+        return "yes ✓" if value else "NO ✗"
+    value = float(value)
+    if not math.isfinite(value):
+        return "–"
+    if value == 0:
+        return "0"
+    magnitude = abs(value)
+    if value.is_integer() and magnitude < 100:
+        return f"{value:.0f}"
+    if magnitude >= 100:
+        return f"{value:,.0f}"
+    if magnitude >= 10:
+        return f"{value:.1f}"
+    if magnitude >= 0.01:
+        return f"{value:.3g}" if magnitude < 1 else f"{value:.2f}"
+    return f"{value:.2e}"
+
+
+def _format_change(value) -> str:
+    value = float(value)
+    if not math.isfinite(value):
+        return ""
+    return f"{value:+.1f} %"
+
+
+def format_metrics_frame(frame: pd.DataFrame) -> pd.DataFrame:
+    """``metrics_frame`` as display strings (numbers rounded, % changes signed, ✓/✗)."""
+    formatted = pd.DataFrame(index=frame.index)
+    for column in frame.columns:
+        if column.endswith("change vs GA (%)"):
+            formatted[column] = [_format_change(v) for v in frame[column]]
+        else:
+            formatted[column] = [_format_value(v) for v in frame[column]]
+    return formatted
