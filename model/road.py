@@ -137,9 +137,12 @@ def _band_power(road: RandomRoad, lo, hi) -> np.ndarray:
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     scale = road.G * road.speed ** (road.n - 1)
-    if abs(road.n - 1.0) < 1e-12:
-        return scale * np.log(hi / lo)
-    return scale * (hi ** (1 - road.n) - lo ** (1 - road.n)) / (1 - road.n)
+    log_ratio = np.log(hi / lo)
+    e = 1.0 - road.n
+    if e == 0.0:
+        return scale * log_ratio
+    # hi^e - lo^e = lo^e expm1(e ln(hi/lo)): no cancellation for n near 1.
+    return scale * lo**e * np.expm1(e * log_ratio) / e
 
 
 class RandomRoad(param.Parameterized):
