@@ -1,0 +1,805 @@
+"""Compiled batch objective: the exact maximum |dynamic tyre load| over a raised-cosine bump.
+
+``max_abs_dtl(designs, bump, mb, mw)`` is the optimisers' objective. For every row
+``[kt, ks, cs]`` it returns max_t |DTL(t)| in N, DTL = kt (x_w - x_r), for the quarter car
+
+    mb xb'' + ks (xb - xw) + cs (xb' - xw') = 0
+    mw xw'' - ks (xb - xw) - cs (xb' - xw') + kt (xw - xr) = 0
+
+at rest before the bump, driven by x_r = a (1 - cos(w (t - t0))) for t0 <= t <= t0 + T
+(T = d / V, w = 2 pi / T) and x_r = 0 otherwise.
+
+Method (no ODE integration, no time-stepping error):
+
+* The characteristic polynomial is
+
+      mb mw s^4 + cs (mb + mw) s^3 + (ks (mb + mw) + kt mb) s^2 + cs kt s + ks kt = 0.
+
+  It is factored into two real quadratics by Bairstow's iteration started from the undamped
+  modes (LAPACK eigenvalues of the companion matrix if that ever fails), so complex pairs,
+  real roots and ``cs = 0`` are handled alike.
+* The road-to-DTL transfer function is G(s) = kt^2 (mb s^2 + cs s + ks) / P(s) - kt with
+  G(0) = 0. With tau = t - t0, residues r_i at the poles lambda_i and unit amplitude,
+
+      during the bump:  DTL(tau) = -Re(G(i w) e^{i w tau}) + sum_i beta_i e^{lambda_i tau},
+                        beta_i = r_i w^2 / (lambda_i (lambda_i^2 + w^2))
+                        (the modal amplitudes that make the state zero at tau = 0),
+      after the bump:   DTL(tau) = sum_i beta_i (e^{lambda_i T} - 1) e^{lambda_i (tau - T)}.
+
+  Conjugate poles are merged into one term of twice the amplitude. Everything is linear in
+  ``a``: the kernel works at unit amplitude and the result is multiplied by |a| at the end,
+  so doubling ``a`` doubles the result exactly.
+* DTL is sampled on a uniform grid (``SAMPLES_PER_PERIOD`` samples per period of the fastest
+  mode or of the bump, the grid hits the bump end exactly); each term advances by one complex
+  multiplication per step. The largest sampled local maxima of |DTL| (up to
+  ``PEAK_CANDIDATES``) are kept, and every one within a margin of the best is refined on the
+  analytic expression by safeguarded Newton iteration on d DTL / dt (golden section if the
+  bracket has no sign change), so the returned value is the exact local maximum.
+* After the bump, the remaining response is bounded by sum_i |gamma_i| e^{Re(lambda_i) tau'}
+  (tau' = time since the bump end). Sampling stops as soon as that bound is below the running
+  maximum, which proves no later peak can be larger. An undamped design (``cs = 0``) never
+  decays: it is followed for ``FREE_RESPONSE_CAP`` seconds after the bump end and the value
+  returned is the maximum over that capped window (flagged ``capped`` in the details).
+* If two poles nearly coincide (near-critical damping of a mode) or a pole sits on the forcing
+  frequency (``cs = 0`` resonance), the residues cancel badly. Those designs use an exact
+  discretisation instead: the 4-state system augmented with the 3-state cosine generator is
+  propagated with its matrix exponential (scaling and squaring), the bound after the bump is
+  the mechanical energy (|DTL| <= sqrt(2 kt E), E non-increasing for cs >= 0), and peaks are
+  refined by Newton iteration with the exact state at the trial time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = [
+    "FREE_RESPONSE_CAP",
+    "SAMPLES_PER_PERIOD",
+    "PEAK_CANDIDATES",
+    "ObjectiveDetails",
+    "max_abs_dtl",
+    "max_abs_dtl_details",
+]
+
+FREE_RESPONSE_CAP = 60.0
+"""Seconds the free response after the bump end is followed at most (undamped designs)."""
+
+SAMPLES_PER_PERIOD = 24
+"""Grid samples per period of the fastest mode (or of the bump's cosine, if faster)."""
+
+PEAK_CANDIDATES = 16
+"""Largest sampled local maxima of |DTL| kept for refinement."""
+
+_POLE_SEPARATION_TOL = 1e-3  # relative pole distance below which the modal sum is not used
+_METHOD_AUTO = 0
+_METHOD_STATE_SPACE = 1
+FLAG_CAPPED = 1
+FLAG_STATE_SPACE = 2
+FLAG_EIGVALS_ROOTS = 4
+
+
+# ----------------------------------------------------------------------------- poles
+
+
+@njit(cache=True, nogil=True)
+def _characteristic_coefficients(kt, ks, cs, mb, mw):
+    """Monic characteristic polynomial s^4 + c3 s^3 + c2 s^2 + c1 s + c0 (rad/s units)."""
+    m = mb * mw
+    c3 = cs * (mb + mw) / m
+    c2 = (ks * (mb + mw) + kt * mb) / m
+    c1 = cs * kt / m
+    c0 = ks * kt / m
+    return c3, c2, c1, c0
+
+
+@njit(cache=True, nogil=True)
+def _bairstow_quartic(c3, c2, c1, c0, u, v):
+    """Factor s^4 + c3 s^3 + c2 s^2 + c1 s + c0 = (s^2 + u s + v)(s^2 + e s + f).
+
+    Newton iteration on the remainder (R s + S) of the division by s^2 + u s + v.
+    Returns (u, v, e, f, converged).
+    """
+    scale = abs(c3) + abs(c2) + abs(c1) + abs(c0) + 1.0
+    for _ in range(100):
+        e = c3 - u
+        f = c2 - u * e - v
+        r = c1 - u * f - v * e
+        s = c0 - v * f
+        dr_du = -f - u * (u - e) + v
+        dr_dv = u - e
+        ds_du = -v * (u - e)
+        ds_dv = v - f
+        det = dr_du * ds_dv - dr_dv * ds_du
+        if det == 0.0 or not math.isfinite(det):
+            return u, v, c3 - u, c2 - u * (c3 - u) - v, False
+        du = (-r * ds_dv + s * dr_dv) / det
+        dv = (-s * dr_du + r * ds_du) / det
+        u += du
+        v += dv
+        if abs(du) <= 1e-15 * (abs(u) + math.sqrt(abs(v))) and abs(dv) <= 1e-15 * abs(v):
+            break
+    e = c3 - u
+    f = c2 - u * e - v
+    r = c1 - u * f - v * e
+    s = c0 - v * f
+    ok = (
+        math.isfinite(u)
+        and math.isfinite(v)
+        and abs(r) <= 1e-10 * scale
+        and abs(s) <= 1e-10 * scale
+        and v > 0.0
+        and f > 0.0
+    )
+    return u, v, e, f, ok
+
+
+@njit(cache=True, nogil=True)
+def _quadratic_roots(u, v, roots, k):
+    """Roots of s^2 + u s + v into roots[k], roots[k+1]; True if they are a conjugate pair."""
+    disc = u * u - 4.0 * v
+    if disc < 0.0:
+        im = 0.5 * math.sqrt(-disc)
+        roots[k] = complex(-0.5 * u, im)
+        roots[k + 1] = complex(-0.5 * u, -im)
+        return True
+    q = -0.5 * (u + math.copysign(math.sqrt(disc), u))
+    roots[k] = complex(q, 0.0)
+    roots[k + 1] = complex(v / q, 0.0)
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _poles(kt, ks, cs, mb, mw, roots):
+    """The 4 poles (rad/s) into ``roots``; returns a flag word (FLAG_EIGVALS_ROOTS on fallback)."""
+    c3, c2, c1, c0 = _characteristic_coefficients(kt, ks, cs, mb, mw)
+    # undamped modes: x^2 + c2 x + c0 = 0 with x = s^2
+    disc = math.sqrt(max(c2 * c2 - 4.0 * c0, 0.0))
+    omega_hi2 = 0.5 * (c2 + disc)
+    omega_lo2 = c0 / omega_hi2
+    u, v, e, f, ok = _bairstow_quartic(c3, c2, c1, c0, cs / mw, omega_hi2)
+    if not ok:
+        u, v, e, f, ok = _bairstow_quartic(c3, c2, c1, c0, cs / mb, omega_lo2)
+    if ok:
+        _quadratic_roots(u, v, roots, 0)
+        _quadratic_roots(e, f, roots, 2)
+        return 0
+    companion = np.zeros((4, 4), dtype=np.complex128)
+    companion[0, 0] = -c3
+    companion[0, 1] = -c2
+    companion[0, 2] = -c1
+    companion[0, 3] = -c0
+    companion[1, 0] = 1.0
+    companion[2, 1] = 1.0
+    companion[3, 2] = 1.0
+    eig = np.linalg.eigvals(companion)
+    for i in range(4):
+        lam = eig[i]
+        for _ in range(3):  # Newton polish on the monic polynomial
+            p = (((lam + c3) * lam + c2) * lam + c1) * lam + c0
+            dp = ((4.0 * lam + 3.0 * c3) * lam + 2.0 * c2) * lam + c1
+            if dp == 0:
+                break
+            lam = lam - p / dp
+        roots[i] = lam
+    return FLAG_EIGVALS_ROOTS
+
+
+@njit(cache=True, nogil=True)
+def _modal_sum_is_well_conditioned(roots, omega):
+    for i in range(4):
+        li = roots[i]
+        if abs(li - 1j * omega) < _POLE_SEPARATION_TOL * omega:
+            return False
+        if abs(li + 1j * omega) < _POLE_SEPARATION_TOL * omega:
+            return False
+        for j in range(i + 1, 4):
+            lj = roots[j]
+            if abs(li - lj) < _POLE_SEPARATION_TOL * max(abs(li), abs(lj)):
+                return False
+    return True
+
+
+# ----------------------------------------------------------------------------- modal path
+
+
+@njit(cache=True, nogil=True)
+def _modal_terms(kt, ks, cs, mb, mw, omega, duration, roots, lam, coef_bump, coef_free):
+    """Fill the exponential terms of the unit-amplitude DTL; returns (n_free, ok).
+
+    Bump phase: DTL(tau) = Re sum_{k <= n_free} coef_bump[k] exp(lam[k] tau), where term
+    n_free is the forced cosine (lam = i omega). Free phase (tau' = tau - T):
+    DTL = Re sum_{k < n_free} coef_free[k] exp(lam[k] tau').
+    """
+    m = mb * mw
+    kt2 = kt * kt
+    w2 = omega * omega
+    n = 0
+    for i in range(4):
+        li = roots[i]
+        if li.imag < 0.0:
+            continue  # represented by its conjugate
+        weight = 2.0 if li.imag > 0.0 else 1.0
+        dp = 1.0 + 0j
+        for j in range(4):
+            if j != i:
+                dp *= li - roots[j]
+        residue = kt2 * ((mb * li + cs) * li + ks) / (m * dp)
+        beta = weight * residue * w2 / (li * (li * li + w2))
+        if li.imag == 0.0:
+            beta = complex(beta.real, 0.0)
+        lam[n] = li
+        coef_bump[n] = beta
+        coef_free[n] = beta * (np.exp(li * duration) - 1.0)
+        n += 1
+    jw = 1j * omega
+    p_jw = (((jw + (cs * (mb + mw) / m)) * jw + (ks * (mb + mw) + kt * mb) / m) * jw
+            + cs * kt / m) * jw + ks * kt / m
+    g_jw = kt2 * ((mb * jw + cs) * jw + ks) / (m * p_jw) - kt
+    lam[n] = jw
+    coef_bump[n] = -g_jw
+    ok = True
+    for k in range(n + 1):
+        if not (math.isfinite(coef_bump[k].real) and math.isfinite(coef_bump[k].imag)):
+            ok = False
+    for k in range(n):
+        if not (math.isfinite(coef_free[k].real) and math.isfinite(coef_free[k].imag)):
+            ok = False
+    return n, ok
+
+
+@njit(cache=True, nogil=True)
+def _modal_eval(tau, duration, lam, coef_bump, coef_free, n_free):
+    """(DTL, dDTL/dtau, d2DTL/dtau2) at tau (s since the bump start), unit amplitude."""
+    y0 = 0.0
+    y1 = 0.0
+    y2 = 0.0
+    if tau <= duration:
+        for k in range(n_free + 1):
+            z = coef_bump[k] * np.exp(lam[k] * tau)
+            zl = z * lam[k]
+            y0 += z.real
+            y1 += zl.real
+            y2 += (zl * lam[k]).real
+    else:
+        tf = tau - duration
+        for k in range(n_free):
+            z = coef_free[k] * np.exp(lam[k] * tf)
+            zl = z * lam[k]
+            y0 += z.real
+            y1 += zl.real
+            y2 += (zl * lam[k]).real
+    return y0, y1, y2
+
+
+@njit(cache=True, nogil=True)
+def _modal_refine(lo, mid, hi, sign, duration, lam, coef_bump, coef_free, n_free):
+    """Local maximum of sign * DTL in [lo, hi] (sample at mid); returns (value, tau)."""
+    _, d_lo, _ = _modal_eval(lo, duration, lam, coef_bump, coef_free, n_free)
+    _, d_hi, _ = _modal_eval(hi, duration, lam, coef_bump, coef_free, n_free)
+    d_lo *= sign
+    d_hi *= sign
+    xtol = 1e-12 * (hi - lo) + 1e-15
+    if d_lo > 0.0 and d_hi < 0.0:
+        x = mid
+        for _ in range(60):
+            y, d, dd = _modal_eval(x, duration, lam, coef_bump, coef_free, n_free)
+            d *= sign
+            dd *= sign
+            if d > 0.0:
+                lo = x
+            else:
+                hi = x
+            if dd < 0.0:
+                x_new = x - d / dd
+            else:
+                x_new = 0.5 * (lo + hi)
+            if not (lo < x_new < hi):
+                x_new = 0.5 * (lo + hi)
+            step = abs(x_new - x)
+            x = x_new
+            if step <= xtol or hi - lo <= xtol:
+                break
+        y, _, _ = _modal_eval(x, duration, lam, coef_bump, coef_free, n_free)
+        return sign * y, x
+    return _golden_max(lo, hi, sign, duration, lam, coef_bump, coef_free, n_free)
+
+
+@njit(cache=True, nogil=True)
+def _golden_max(lo, hi, sign, duration, lam, coef_bump, coef_free, n_free):
+    invphi = 0.6180339887498949
+    a = lo
+    b = hi
+    c = b - invphi * (b - a)
+    d = a + invphi * (b - a)
+    fc = sign * _modal_eval(c, duration, lam, coef_bump, coef_free, n_free)[0]
+    fd = sign * _modal_eval(d, duration, lam, coef_bump, coef_free, n_free)[0]
+    for _ in range(80):
+        if fc > fd:
+            b = d
+            d = c
+            fd = fc
+            c = b - invphi * (b - a)
+            fc = sign * _modal_eval(c, duration, lam, coef_bump, coef_free, n_free)[0]
+        else:
+            a = c
+            c = d
+            fc = fd
+            d = a + invphi * (b - a)
+            fd = sign * _modal_eval(d, duration, lam, coef_bump, coef_free, n_free)[0]
+        if b - a <= 1e-12 * (hi - lo):
+            break
+    if fc > fd:
+        return fc, c
+    return fd, d
+
+
+@njit(cache=True, nogil=True)
+def _push_candidate(cand_val, cand_tau, cand_sign, count, value, tau, sign):
+    """Keep the PEAK_CANDIDATES largest sampled peaks; returns the new count."""
+    if count < cand_val.shape[0]:
+        cand_val[count] = value
+        cand_tau[count] = tau
+        cand_sign[count] = sign
+        return count + 1
+    k_min = 0
+    for k in range(1, count):
+        if cand_val[k] < cand_val[k_min]:
+            k_min = k
+    if value > cand_val[k_min]:
+        cand_val[k_min] = value
+        cand_tau[k_min] = tau
+        cand_sign[k_min] = sign
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _grid_step(omega_ref, duration):
+    """Uniform step (s) hitting the bump end exactly: SAMPLES_PER_PERIOD per fastest period."""
+    dt_target = 2.0 * math.pi / (SAMPLES_PER_PERIOD * omega_ref)
+    n_bump = max(int(math.ceil(duration / dt_target)), SAMPLES_PER_PERIOD)
+    return duration / n_bump, n_bump
+
+
+@njit(cache=True, nogil=True)
+def _refine_margin(omega_ref, dt):
+    """Relative margin under the best sample within which sampled peaks are refined."""
+    return min(0.5, 4.0 * (1.0 - math.cos(0.5 * omega_ref * dt)) + 1e-3)
+
+
+@njit(cache=True, nogil=True)
+def _modal_max(omega, duration, lam, coef_bump, coef_free, n_free):
+    """Exact max |DTL| (unit amplitude) from the modal terms; returns (value, tau, flags)."""
+    omega_ref = omega
+    for k in range(n_free):
+        omega_ref = max(omega_ref, abs(lam[k]) if lam[k].imag != 0.0 else 0.0)
+    dt, n_bump = _grid_step(omega_ref, duration)
+    n_bump_terms = n_free + 1
+    phasor = np.empty(n_bump_terms, dtype=np.complex128)
+    step = np.empty(n_bump_terms, dtype=np.complex128)
+    for k in range(n_bump_terms):
+        phasor[k] = coef_bump[k]
+        step[k] = np.exp(lam[k] * dt)
+    cand_val = np.empty(PEAK_CANDIDATES)
+    cand_tau = np.empty(PEAK_CANDIDATES)
+    cand_sign = np.empty(PEAK_CANDIDATES)
+    count = 0
+    best = 0.0
+    tau_best = 0.0
+    y_prev2 = 0.0  # |DTL| two samples back
+    y_prev = 0.0  # |DTL| one sample back (tau = 0: at rest)
+    s_prev = 1.0
+    flags = 0
+    for j in range(1, n_bump + 1):
+        y = 0.0
+        for k in range(n_bump_terms):
+            phasor[k] *= step[k]
+            y += phasor[k].real
+        ay = abs(y)
+        if y_prev > y_prev2 and y_prev >= ay:
+            count = _push_candidate(cand_val, cand_tau, cand_sign, count, y_prev,
+                                    (j - 1) * dt, s_prev)
+        if ay > best:
+            best = ay
+            tau_best = j * dt
+        y_prev2 = y_prev
+        y_prev = ay
+        s_prev = 1.0 if y >= 0.0 else -1.0
+    # free response from the bump end; phasors restart at tau' = 0 (sample j = n_bump again)
+    for k in range(n_free):
+        phasor[k] = coef_free[k]
+    n_cap = int(math.ceil(FREE_RESPONSE_CAP / dt))
+    stop_after = -1
+    j = n_bump
+    for i in range(1, n_cap + 1):
+        j = n_bump + i
+        y = 0.0
+        for k in range(n_free):
+            phasor[k] *= step[k]
+            y += phasor[k].real
+        ay = abs(y)
+        if y_prev > y_prev2 and y_prev >= ay:
+            count = _push_candidate(cand_val, cand_tau, cand_sign, count, y_prev,
+                                    (j - 1) * dt, s_prev)
+        if ay > best:
+            best = ay
+            tau_best = j * dt
+        y_prev2 = y_prev
+        y_prev = ay
+        s_prev = 1.0 if y >= 0.0 else -1.0
+        if i == stop_after:
+            break
+        if stop_after < 0 and (i & 7) == 0:
+            bound = 0.0
+            for k in range(n_free):
+                bound += abs(phasor[k])
+            if bound < best:
+                stop_after = i + 1  # one more sample completes the last peak test
+    if stop_after < 0:
+        flags |= FLAG_CAPPED
+    margin = _refine_margin(omega_ref, dt)
+    result = best
+    for c in range(count):
+        if cand_val[c] >= best * (1.0 - margin):
+            tau_c = cand_tau[c]
+            value, tau_r = _modal_refine(max(tau_c - dt, 0.0), tau_c, tau_c + dt, cand_sign[c],
+                                         duration, lam, coef_bump, coef_free, n_free)
+            if value < cand_val[c]:
+                value = cand_val[c]
+                tau_r = tau_c
+            if value > result:
+                result = value
+                tau_best = tau_r
+    return result, tau_best, flags
+
+
+# ----------------------------------------------------------------------------- state-space path
+
+
+@njit(cache=True, nogil=True)
+def _expm(m):
+    """Matrix exponential by scaling and squaring with a Taylor series (small dense matrices)."""
+    n = m.shape[0]
+    norm = 0.0
+    for i in range(n):
+        row = 0.0
+        for j in range(n):
+            row += abs(m[i, j])
+        norm = max(norm, row)
+    squarings = 0
+    if norm > 0.5:
+        squarings = int(math.ceil(math.log2(norm / 0.5)))
+    scaled = m / (2.0 ** squarings)
+    result = np.eye(n)
+    term = np.eye(n)
+    for k in range(1, 20):
+        term = term @ scaled / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+@njit(cache=True, nogil=True)
+def _augmented_matrix(kt, ks, cs, mb, mw, omega):
+    """7x7 generator: [xb, xw, vb, vw, g1 = 1, g2 = cos(w tau), g3 = sin(w tau)], x_r = g1 - g2."""
+    m = np.zeros((7, 7))
+    m[0, 2] = 1.0
+    m[1, 3] = 1.0
+    m[2, 0] = -ks / mb
+    m[2, 1] = ks / mb
+    m[2, 2] = -cs / mb
+    m[2, 3] = cs / mb
+    m[3, 0] = ks / mw
+    m[3, 1] = -(ks + kt) / mw
+    m[3, 2] = cs / mw
+    m[3, 3] = -cs / mw
+    m[3, 4] = kt / mw
+    m[3, 5] = -kt / mw
+    m[5, 6] = -omega
+    m[6, 5] = omega
+    return m
+
+
+@njit(cache=True, nogil=True)
+def _state_dtl(kt, x):
+    """DTL = kt (xw - xr) and its first two time derivatives need the generator: value only."""
+    return kt * (x[1] - (x[4] - x[5]))
+
+
+@njit(cache=True, nogil=True)
+def _state_propagate(gen, x, tau_from, tau_to, duration):
+    """Exact state at tau_to from the state x at tau_from (input switched off at the bump end)."""
+    y = x.copy()
+    if tau_from < duration < tau_to:
+        y = _expm(gen * (duration - tau_from)) @ y
+        y[4] = 0.0
+        y[5] = 0.0
+        y[6] = 0.0
+        tau_from = duration
+    if tau_to > tau_from:
+        y = _expm(gen * (tau_to - tau_from)) @ y
+    return y
+
+
+@njit(cache=True, nogil=True)
+def _state_derivatives(kt, gen, omega, x):
+    """(DTL, dDTL/dtau, d2DTL/dtau2) from the augmented state x."""
+    dx = gen @ x
+    # x_r = g1 - g2, x_r' = w g3, x_r'' = w^2 g2
+    y0 = kt * (x[1] - x[4] + x[5])
+    y1 = kt * (x[3] - omega * x[6])
+    y2 = kt * (dx[3] - omega * omega * x[5])
+    return y0, y1, y2
+
+
+@njit(cache=True, nogil=True)
+def _state_refine(kt, gen, omega, duration, x_lo, lo, mid, hi, sign):
+    """Local maximum of sign * DTL in [lo, hi] from the exact state x_lo at lo."""
+    x_hi = _state_propagate(gen, x_lo, lo, hi, duration)
+    _, d_lo, _ = _state_derivatives(kt, gen, omega, x_lo)
+    _, d_hi, _ = _state_derivatives(kt, gen, omega, x_hi)
+    d_lo *= sign
+    d_hi *= sign
+    xtol = 1e-12 * (hi - lo) + 1e-15
+    if not (d_lo > 0.0 and d_hi < 0.0):
+        best = -np.inf
+        tau_best = mid
+        for i in range(65):  # dense scan of the bracket, the rare odd case
+            tau = lo + (hi - lo) * i / 64.0
+            xv = _state_propagate(gen, x_lo, lo, tau, duration)
+            val = sign * _state_derivatives(kt, gen, omega, xv)[0]
+            if val > best:
+                best = val
+                tau_best = tau
+        return best, tau_best
+    t = mid
+    y = 0.0
+    for _ in range(60):
+        xv = _state_propagate(gen, x_lo, lo, t, duration)
+        y, d, dd = _state_derivatives(kt, gen, omega, xv)
+        d *= sign
+        dd *= sign
+        if d > 0.0:
+            lo_new = t
+            hi_new = hi
+        else:
+            lo_new = lo
+            hi_new = t
+        if dd < 0.0:
+            t_new = t - d / dd
+        else:
+            t_new = 0.5 * (lo_new + hi_new)
+        if not (lo_new < t_new < hi_new):
+            t_new = 0.5 * (lo_new + hi_new)
+        if lo_new != lo:
+            x_lo = xv
+            lo = lo_new
+        hi = hi_new
+        step = abs(t_new - t)
+        t = t_new
+        if step <= xtol or hi - lo <= xtol:
+            break
+    xv = _state_propagate(gen, x_lo, lo, t, duration)
+    return sign * _state_derivatives(kt, gen, omega, xv)[0], t
+
+
+@njit(cache=True, nogil=True)
+def _state_space_max(kt, ks, cs, mb, mw, omega, duration, omega_ref):
+    """Exact max |DTL| (unit amplitude) by exact discretisation; returns (value, tau, flags)."""
+    gen = _augmented_matrix(kt, ks, cs, mb, mw, omega)
+    dt, n_bump = _grid_step(omega_ref, duration)
+    phi = _expm(gen * dt)
+    x = np.zeros(7)
+    x[4] = 1.0
+    x[5] = 1.0
+    n_cap = int(math.ceil(FREE_RESPONSE_CAP / dt))
+    cand_val = np.empty(PEAK_CANDIDATES)
+    cand_tau = np.empty(PEAK_CANDIDATES)
+    cand_sign = np.empty(PEAK_CANDIDATES)
+    cand_state = np.empty((PEAK_CANDIDATES, 7))
+    history = np.zeros((3, 7))  # states at samples j - 2, j - 1, j (ring)
+    history[0, :] = x
+    count = 0
+    best = 0.0
+    tau_best = 0.0
+    y_prev2 = 0.0
+    y_prev = 0.0
+    s_prev = 1.0
+    stop_after = -1
+    capped = True
+    for j in range(1, n_bump + n_cap + 1):
+        x = phi @ x
+        if j == n_bump:
+            x[4] = 0.0
+            x[5] = 0.0
+            x[6] = 0.0
+        history[j % 3, :] = x
+        y = _state_dtl(kt, x)
+        ay = abs(y)
+        if y_prev > y_prev2 and y_prev >= ay:
+            before = history[(j - 2) % 3]
+            if count < PEAK_CANDIDATES:
+                slot = count
+                count += 1
+            else:
+                slot = 0
+                for k in range(1, count):
+                    if cand_val[k] < cand_val[slot]:
+                        slot = k
+                if y_prev <= cand_val[slot]:
+                    slot = -1
+            if slot >= 0:
+                cand_val[slot] = y_prev
+                cand_tau[slot] = (j - 1) * dt
+                cand_sign[slot] = s_prev
+                cand_state[slot, :] = before
+        if ay > best:
+            best = ay
+            tau_best = j * dt
+        y_prev2 = y_prev
+        y_prev = ay
+        s_prev = 1.0 if y >= 0.0 else -1.0
+        if j == stop_after:
+            capped = False
+            break
+        if j > n_bump and stop_after < 0 and (j & 7) == 0:
+            energy = 0.5 * (mb * x[2] * x[2] + mw * x[3] * x[3]
+                            + ks * (x[0] - x[1]) ** 2 + kt * x[1] * x[1])
+            if math.sqrt(2.0 * kt * energy) < best:
+                stop_after = j + 1
+    flags = FLAG_STATE_SPACE
+    if capped:
+        flags |= FLAG_CAPPED
+    margin = _refine_margin(omega_ref, dt)
+    result = best
+    for c in range(count):
+        if cand_val[c] >= best * (1.0 - margin):
+            tau_c = cand_tau[c]
+            value, tau_r = _state_refine(kt, gen, omega, duration, cand_state[c].copy(),
+                                         tau_c - dt, tau_c, tau_c + dt, cand_sign[c])
+            if value < cand_val[c]:
+                value = cand_val[c]
+                tau_r = tau_c
+            if value > result:
+                result = value
+                tau_best = tau_r
+    return result, tau_best, flags
+
+
+# ----------------------------------------------------------------------------- per design, batch
+
+
+@njit(cache=True, nogil=True)
+def _max_abs_dtl_one(kt, ks, cs, mb, mw, omega, duration, method):
+    """Unit-amplitude max |DTL| of one design: (value N/m, tau of the peak s, flags)."""
+    roots = np.empty(4, dtype=np.complex128)
+    flags = _poles(kt, ks, cs, mb, mw, roots)
+    omega_ref = omega
+    for i in range(4):
+        if roots[i].imag != 0.0:
+            omega_ref = max(omega_ref, abs(roots[i]))
+    modal = method == _METHOD_AUTO and (flags & FLAG_EIGVALS_ROOTS) == 0
+    if modal and _modal_sum_is_well_conditioned(roots, omega):
+        lam = np.empty(5, dtype=np.complex128)
+        coef_bump = np.empty(5, dtype=np.complex128)
+        coef_free = np.empty(5, dtype=np.complex128)
+        n_free, ok = _modal_terms(kt, ks, cs, mb, mw, omega, duration, roots, lam,
+                                  coef_bump, coef_free)
+        if ok:
+            value, tau, f = _modal_max(omega, duration, lam, coef_bump, coef_free, n_free)
+            return value, tau, flags | f
+    value, tau, f = _state_space_max(kt, ks, cs, mb, mw, omega, duration, omega_ref)
+    return value, tau, flags | f
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _max_abs_dtl_batch(designs, amplitude, duration, mb, mw, method, value, tau, flags):
+    omega = 2.0 * math.pi / duration
+    for i in prange(designs.shape[0]):
+        v, t, f = _max_abs_dtl_one(designs[i, 0], designs[i, 1], designs[i, 2], mb, mw,
+                                   omega, duration, method)
+        value[i] = amplitude * v
+        tau[i] = t
+        flags[i] = f
+
+
+# ----------------------------------------------------------------------------- public API
+
+
+@dataclass(frozen=True)
+class ObjectiveDetails:
+    """Per-design details of ``max_abs_dtl``.
+
+    value: (N,) max |DTL| in N. peak_time: (N,) time of that peak in s (absolute, same clock as
+    ``bump.start``). capped: (N,) bool, the free response had not provably decayed below the
+    maximum within ``FREE_RESPONSE_CAP`` s after the bump end (undamped designs); the value is
+    then the maximum over that window. state_space: (N,) bool, the exact-discretisation path
+    was used (near-repeated poles or a pole on the bump frequency).
+    """
+
+    value: np.ndarray
+    peak_time: np.ndarray
+    capped: np.ndarray
+    state_space: np.ndarray
+
+
+def _validated_designs(designs) -> np.ndarray:
+    """designs as a C-contiguous float64 (N, 3) array; ValueError naming column and row."""
+    arr = np.ascontiguousarray(designs, dtype=np.float64)
+    if arr.ndim == 1 and arr.shape == (3,):
+        raise ValueError("designs must be an (N, 3) array of [kt, ks, cs] rows; got shape (3,), "
+                         "use designs[None, :] for one design")
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"designs must be an (N, 3) array of [kt, ks, cs] rows; "
+                         f"got shape {arr.shape}")
+    if np.isfinite(arr).all() and (arr[:, :2] > 0.0).all() and (arr[:, 2] >= 0.0).all():
+        return arr
+    for col, name, unit in ((0, "kt", "N/m"), (1, "ks", "N/m"), (2, "cs", "N s/m")):
+        column = arr[:, col]
+        bad = np.flatnonzero(~np.isfinite(column))
+        if bad.size:
+            raise ValueError(f"{name} (column {col}, {unit}) must be finite; "
+                             f"row {bad[0]} is {column[bad[0]]}")
+        bad = np.flatnonzero(column < 0.0 if name == "cs" else column <= 0.0)
+        if bad.size:
+            rule = ">= 0" if name == "cs" else "> 0"
+            raise ValueError(f"{name} (column {col}, {unit}) must be {rule}; "
+                             f"row {bad[0]} is {column[bad[0]]}")
+    raise AssertionError("unreachable: a design failed validation without a culprit")
+
+
+def _positive_finite(name: str, value, unit: str) -> float:
+    x = float(value)
+    if not math.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name} must be finite and > 0 ({unit}); got {value!r}")
+    return x
+
+
+def _bump_parameters(bump) -> tuple[float, float]:
+    """(half_height m, duration s) read by duck typing from a Bump-like object."""
+    a = float(bump.half_height)
+    if not math.isfinite(a) or a < 0.0:
+        raise ValueError(f"bump.half_height must be finite and >= 0 (m); got {bump.half_height!r}")
+    length = _positive_finite("bump.length", bump.length, "m")
+    speed = _positive_finite("bump.speed", bump.speed, "m/s")
+    start = float(bump.start)
+    if not math.isfinite(start):
+        raise ValueError(f"bump.start must be finite (s); got {bump.start!r}")
+    return a, length / speed
+
+
+def max_abs_dtl_details(designs, bump, mb: float = 4450.0, mw: float = 550.0) -> ObjectiveDetails:
+    """``max_abs_dtl`` with the peak time and the path/cap flags of every design."""
+    arr = _validated_designs(designs)
+    mb = _positive_finite("mb", mb, "kg")
+    mw = _positive_finite("mw", mw, "kg")
+    a, duration = _bump_parameters(bump)
+    n = arr.shape[0]
+    value = np.empty(n)
+    tau = np.empty(n)
+    flags = np.empty(n, dtype=np.int64)
+    if n:
+        _max_abs_dtl_batch(arr, a, duration, mb, mw, _METHOD_AUTO, value, tau, flags)
+    return ObjectiveDetails(
+        value=value,
+        peak_time=tau + float(bump.start),
+        capped=(flags & FLAG_CAPPED) != 0,
+        state_space=(flags & FLAG_STATE_SPACE) != 0,
+    )
+
+
+def max_abs_dtl(designs, bump, mb: float = 4450.0, mw: float = 550.0) -> np.ndarray:
+    """Exact max |dynamic tyre load| (N) over the whole bump response, for a batch of designs.
+
+    designs: (N, 3) array of rows [kt (N/m), ks (N/m), cs (N s/m)], kt > 0, ks > 0, cs >= 0.
+    bump: a ``model.road.Bump`` (any object with ``half_height`` a m, ``length`` d m,
+    ``speed`` V m/s and ``start`` t0 s). mb, mw: body and wheel mass (kg).
+    Returns an (N,) float64 array: max over t of |kt (x_w - x_r)| in N, before, during and after
+    the bump. Undamped designs (cs = 0) are followed ``FREE_RESPONSE_CAP`` s after the bump end
+    and return the maximum over that window. Raises ValueError naming the bad column and row.
+    """
+    return max_abs_dtl_details(designs, bump, mb=mb, mw=mw).value
