@@ -1,0 +1,211 @@
+"""Real-coded genetic algorithm with the same constraint handling, seed and result as the PSO.
+
+Like the swarm it works in normalised coordinates ``u = (x - lower) / (upper - lower)`` in
+[0, 1]^d. One generation:
+
+1. keep the ``n_elites`` best members (by the constraint handling's ranking);
+2. fill the rest with children: parents by binary (``tournament_size``) tournaments,
+   crossover with probability ``crossover_probability`` (``"sbx"``: simulated binary, Deb &
+   Agrawal 1995, distribution index ``eta_crossover``; ``"blend"``: BLX-alpha), then
+   mutation of each gene with probability ``mutation_probability`` (default 1/d)
+   (``"polynomial"``: Deb's bounded polynomial mutation, index ``eta_mutation``;
+   ``"gaussian"``: ``N(0, mutation_sigma)`` in normalised units), clipped to the bounds;
+3. evaluate the children (elites keep their values).
+
+A run of G generations with population P costs ``P + G (P - n_elites)`` evaluations.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import param
+
+from .problem import Evaluation
+from .result import Optimizer, RunRecorder, ranking_keys
+
+__all__ = [
+    "GeneticAlgorithm",
+    "blend_crossover",
+    "gaussian_mutation",
+    "polynomial_mutation",
+    "sbx_crossover",
+]
+
+
+def sbx_crossover(
+    parents_a: np.ndarray, parents_b: np.ndarray, eta: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Simulated binary crossover of paired parents (m, d); two children per pair.
+
+    The spread factor beta has the polynomial density of index ``eta``; each gene's two
+    children are swapped with probability 1/2 so neither child copies one parent's genes.
+    """
+    u = rng.random(parents_a.shape)
+    exponent = 1.0 / (eta + 1.0)
+    beta = np.where(u <= 0.5, (2.0 * u) ** exponent, (1.0 / (2.0 * (1.0 - u))) ** exponent)
+    mean = 0.5 * (parents_a + parents_b)
+    half_difference = 0.5 * beta * (parents_a - parents_b)
+    child_a, child_b = mean + half_difference, mean - half_difference
+    swap = rng.random(parents_a.shape) < 0.5
+    return np.where(swap, child_b, child_a), np.where(swap, child_a, child_b)
+
+
+def blend_crossover(
+    parents_a: np.ndarray, parents_b: np.ndarray, alpha: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """BLX-alpha: each child gene uniform in [min - alpha I, max + alpha I], I = |a - b|."""
+    low = np.minimum(parents_a, parents_b)
+    spread = np.abs(parents_a - parents_b)
+    start, width = low - alpha * spread, (1.0 + 2.0 * alpha) * spread
+    return (
+        start + width * rng.random(parents_a.shape),
+        start + width * rng.random(parents_a.shape),
+    )
+
+
+def polynomial_mutation(
+    genes: np.ndarray, probability: float, eta: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Deb's bounded polynomial mutation in [0, 1]: each gene mutates with ``probability``."""
+    mutate = rng.random(genes.shape) < probability
+    u = rng.random(genes.shape)
+    x = np.clip(genes, 0.0, 1.0)
+    exponent = 1.0 / (eta + 1.0)
+    left = 2.0 * u + (1.0 - 2.0 * u) * (1.0 - x) ** (eta + 1.0)
+    right = 2.0 * (1.0 - u) + 2.0 * (u - 0.5) * x ** (eta + 1.0)
+    with np.errstate(invalid="ignore"):
+        delta = np.where(
+            u < 0.5,
+            np.maximum(left, 0.0) ** exponent - 1.0,
+            1.0 - np.maximum(right, 0.0) ** exponent,
+        )
+    return np.where(mutate, x + delta, genes)
+
+
+def gaussian_mutation(
+    genes: np.ndarray, probability: float, sigma: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Each gene mutates with ``probability`` by a N(0, sigma) step (normalised units)."""
+    mutate = rng.random(genes.shape) < probability
+    return np.where(mutate, genes + sigma * rng.standard_normal(genes.shape), genes)
+
+
+class GeneticAlgorithm(Optimizer):
+    """Real-coded GA: tournaments, SBX or blend crossover, polynomial or Gaussian mutation."""
+
+    algorithm = "ga"
+
+    population_size = param.Integer(
+        default=70, bounds=(2, None), softbounds=(10, 300), doc="Members per generation."
+    )
+    n_generations = param.Integer(
+        default=2000, bounds=(1, None), softbounds=(10, 3000), doc="Generations (iterations)."
+    )
+    n_elites = param.Integer(
+        default=2,
+        bounds=(0, None),
+        softbounds=(0, 10),
+        doc="Best members copied unchanged into the next generation (< population_size).",
+    )
+    tournament_size = param.Integer(
+        default=2, bounds=(1, None), softbounds=(1, 8), doc="Members per selection tournament."
+    )
+    crossover = param.Selector(
+        objects=["sbx", "blend"], default="sbx", doc="Simulated binary or BLX-alpha crossover."
+    )
+    crossover_probability = param.Number(
+        default=0.9, bounds=(0.0, 1.0), doc="Probability that a pair of parents is crossed."
+    )
+    eta_crossover = param.Number(
+        default=15.0, bounds=(0.0, None), softbounds=(1.0, 50.0), doc="SBX distribution index."
+    )
+    blend_alpha = param.Number(
+        default=0.5, bounds=(0.0, None), softbounds=(0.0, 1.0), doc="BLX-alpha extension."
+    )
+    mutation = param.Selector(
+        objects=["polynomial", "gaussian"],
+        default="polynomial",
+        doc="Deb's polynomial mutation or a Gaussian step.",
+    )
+    mutation_probability = param.Number(
+        default=None,
+        allow_None=True,
+        bounds=(0.0, 1.0),
+        doc="Per-gene mutation probability (None: 1 / number of variables).",
+    )
+    eta_mutation = param.Number(
+        default=20.0,
+        bounds=(0.0, None),
+        softbounds=(1.0, 100.0),
+        doc="Polynomial-mutation distribution index.",
+    )
+    mutation_sigma = param.Number(
+        default=0.1,
+        bounds=(0.0, None),
+        softbounds=(0.0, 0.5),
+        doc="Gaussian-mutation standard deviation, as a fraction of each variable's range.",
+    )
+
+    def iteration_budget(self) -> int:
+        return self.n_generations
+
+    def check_settings(self, problem: Any) -> None:
+        if self.n_elites >= self.population_size:
+            raise ValueError(
+                f"n_elites ({self.n_elites}) must be below population_size ({self.population_size})"
+            )
+
+    def _children(self, parents_a: np.ndarray, parents_b: np.ndarray, rng) -> np.ndarray:
+        m, d = parents_a.shape
+        if self.crossover == "sbx":
+            child_a, child_b = sbx_crossover(parents_a, parents_b, self.eta_crossover, rng)
+        else:
+            child_a, child_b = blend_crossover(parents_a, parents_b, self.blend_alpha, rng)
+        crossed = (rng.random(m) < self.crossover_probability)[:, None]
+        children = np.concatenate(
+            [np.where(crossed, child_a, parents_a), np.where(crossed, child_b, parents_b)]
+        )
+        probability = 1.0 / d if self.mutation_probability is None else self.mutation_probability
+        if self.mutation == "polynomial":
+            children = polynomial_mutation(children, probability, self.eta_mutation, rng)
+        else:
+            children = gaussian_mutation(children, probability, self.mutation_sigma, rng)
+        return np.clip(children, 0.0, 1.0)
+
+    def _search(self, problem: Any, rng: np.random.Generator, recorder: RunRecorder):
+        lower = np.asarray(problem.lower, dtype=float)
+        span = np.asarray(problem.upper, dtype=float) - lower
+        size, d = self.population_size, lower.shape[0]
+        n_children = size - self.n_elites
+        n_pairs = (n_children + 1) // 2
+
+        def to_si(u: np.ndarray) -> np.ndarray:
+            return lower + u * span
+
+        population = rng.random((size, d))
+        X = to_si(population)
+        evaluation = recorder.evaluate(X)
+        recorder.start(X, evaluation)
+        objective, violation = np.array(evaluation.objective), np.array(evaluation.violation)
+        for _generation in range(self.n_generations):
+            primary, secondary = ranking_keys(
+                Evaluation.from_values(objective, violation),
+                self.constraint_handling,
+                self.penalty_factor,
+            )
+            order = np.lexsort((secondary, primary))
+            rank = np.empty(size, dtype=int)
+            rank[order] = np.arange(size)
+            contenders = rng.integers(0, size, (2 * n_pairs, self.tournament_size))
+            winners = contenders[np.arange(2 * n_pairs), np.argmin(rank[contenders], axis=1)]
+            parents = population[winners]
+            children = self._children(parents[:n_pairs], parents[n_pairs:], rng)[:n_children]
+            child_evaluation = recorder.evaluate(to_si(children))
+            elites = order[: self.n_elites]
+            population = np.concatenate([population[elites], children])
+            objective = np.concatenate([objective[elites], child_evaluation.objective])
+            violation = np.concatenate([violation[elites], child_evaluation.violation])
+            recorder.end_iteration(to_si(population), Evaluation.from_values(objective, violation))
+            yield
