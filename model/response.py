@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from scipy.integrate import simpson
-from scipy.linalg import expm
+from scipy.optimize import brentq
 
 OUTPUTS = ("xb", "xw", "body_acc", "sws", "dtl")
 """Names of the time-domain outputs, the rows of ``StateSpace.C``."""
@@ -94,8 +94,9 @@ class TimeResponse:
           refined off the grid: Newton on the exact derivative when ``exact`` is known
           (floating-point exact), else a parabola through the three samples around the peak.
         * ``settling_time``: the time after ``input_end`` from which |SWS|, |BA| and |DTL|
-          all stay within 5 % of their own peak |value| (crossing located by linear
-          interpolation between samples).  It is NaN when the record cannot show that they
+          all stay within 5 % of their own peak |value|.  With ``exact`` the crossing is
+          solved for on the exact response (excursions between samples included), else
+          interpolated linearly between samples.  It is NaN when the record cannot show that they
           stay there: the input has not ended, a signal is still outside the band at the
           last sample, or (with ``exact``) the bound sum |modal amplitude| on what follows
           the record still exceeds the band.  Without ``exact``, a signal outside the band
@@ -131,29 +132,69 @@ class TimeResponse:
         t = self.t
         if t[-1] <= self.input_end:
             return math.nan
-        bounds_after = (
-            self.exact.free_response_bounds(t[-1]) if self.exact is not None else None
-        )
+        exact = self.exact
+        bounds_after = exact.free_response_bounds(t[-1]) if exact is not None else None
         settle_at = self.input_end
         for name, peak in peaks.items():
             threshold = SETTLE_FRACTION * peak
-            magnitude = np.abs(self.output(name))
-            outside = np.flatnonzero(magnitude > threshold)
-            if outside.size == 0:
+            if not threshold > 0:
                 continue
-            last = outside[-1]
-            if last == t.size - 1:
+            last_outside = self._last_time_outside(name, threshold)
+            if last_outside is None:
+                continue
+            t_out, k_in = last_outside
+            if k_in >= t.size:
                 return math.nan
             if bounds_after is not None:
                 if not bounds_after[name] <= threshold:
                     return math.nan
-            elif t[last] >= t[-1] - 0.1 * (t[-1] - t[0]):
+            elif t_out >= t[-1] - 0.1 * (t[-1] - t[0]):
                 return math.nan
-            # |y| falls through the threshold between samples last and last + 1.
-            m0, m1 = magnitude[last], magnitude[last + 1]
-            crossing = t[last] + (t[last + 1] - t[last]) * (m0 - threshold) / (m0 - m1)
-            settle_at = max(settle_at, crossing)
+            settle_at = max(settle_at, self._crossing(name, threshold, t_out, k_in))
         return float(settle_at - self.input_end)
+
+    def _last_time_outside(self, name: str, threshold: float):
+        """(time with |y| > threshold, index of the next sample, inside from there on).
+
+        The last sample outside, or a later excursion between samples found by refining
+        the local maxima of |y| just under the threshold (with ``exact``).  None if |y|
+        never exceeds the threshold.
+        """
+        t, y = self.t, self.output(name)
+        magnitude = np.abs(y)
+        outside = np.flatnonzero(magnitude > threshold)
+        last = int(outside[-1]) if outside.size else -1
+        if self.exact is not None:
+            margin = _peak_margin(self)
+            interior = np.flatnonzero(
+                (magnitude[1:-1] >= magnitude[:-2]) & (magnitude[1:-1] >= magnitude[2:])
+            ) + 1
+            for k in interior[::-1]:
+                if k <= last:
+                    break
+                if magnitude[k] < threshold * (1 - margin):
+                    continue
+                sign = 1.0 if y[k] > 0 else -1.0
+                value, t_peak = _newton_peak(self.exact, name, sign, t[k], t[k - 1], t[k + 1])
+                if value > threshold:
+                    return float(t_peak), int(k + 1)
+        if last < 0:
+            return None
+        return float(t[last]), last + 1
+
+    def _crossing(self, name: str, threshold: float, t_out: float, k_in: int) -> float:
+        """Time in [t_out, t[k_in]] where |y| falls through ``threshold``."""
+        t_in = float(self.t[k_in])
+        if self.exact is not None:
+            def excess(time):
+                return abs(self.exact.output_derivatives(name, time)[0]) - threshold
+
+            if excess(t_out) > 0 >= excess(t_in):
+                return float(brentq(excess, t_out, t_in, xtol=1e-12, rtol=1e-14))
+        magnitude = np.abs(self.output(name))
+        m0, m1 = magnitude[k_in - 1], magnitude[k_in]
+        t0 = float(self.t[k_in - 1])
+        return t0 + (t_in - t0) * (m0 - threshold) / (m0 - m1)
 
     def _cycles(self, peak_sws: float) -> float:
         after = self.sws[self.t > self.input_end]
@@ -187,6 +228,40 @@ class FrequencyResponse:
 
 
 # ---------------------------------------------------------------------------- exact bump
+_PADE13 = (
+    64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+    129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+    40840800.0, 960960.0, 16380.0, 182.0, 1.0,
+)
+_PADE13_THETA = 5.371920351148152
+
+
+def expm(matrix: np.ndarray) -> np.ndarray:
+    """Matrix exponential: scaling and squaring with the [13/13] Pade approximant (Higham
+    2005, the algorithm behind ``scipy.linalg.expm``), in numpy.
+
+    For the 4x4 and 7x7 matrices here it is ~100x faster than ``scipy.linalg.expm``, whose
+    bundled BLAS can spin threads on a loaded machine; the tests check it against scipy.
+    """
+    a = np.asarray(matrix, dtype=float)
+    norm = float(np.max(np.sum(np.abs(a), axis=0))) if a.size else 0.0
+    squarings = max(0, math.ceil(math.log2(norm / _PADE13_THETA))) if norm > 0 else 0
+    a = a / 2.0**squarings
+    b = _PADE13
+    eye = np.eye(a.shape[0])
+    a2 = a @ a
+    a4 = a2 @ a2
+    a6 = a4 @ a2
+    u = a @ (a6 @ (b[13] * a6 + b[11] * a4 + b[9] * a2)
+             + b[7] * a6 + b[5] * a4 + b[3] * a2 + b[1] * eye)
+    v = a6 @ (b[12] * a6 + b[10] * a4 + b[8] * a2) + b[6] * a6 + b[4] * a4 + b[2] * a2 \
+        + b[0] * eye
+    result = np.linalg.solve(v - u, v + u)
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
 def _propagate(step: np.ndarray, first: np.ndarray, count: int, block: int = 64) -> np.ndarray:
     """Rows ``step^k @ first`` for k = 0 .. count-1, shape (count, len(first)).
 
@@ -254,6 +329,11 @@ class BumpSolution:
             z0=z0,
             x_end=x_end,
         )
+
+    @property
+    def fastest_omega(self) -> float:
+        """Largest angular frequency in the response, rad/s: max |lambda| and the bump's."""
+        return max(float(np.max(np.abs(np.linalg.eigvals(self.A)))), self.omega)
 
     def road_derivatives(self, t: float) -> tuple[float, float, float]:
         """(x_r, x_r', x_r'') at time t: m, m/s, m/s^2 (one-sided inside the bump)."""
@@ -468,14 +548,28 @@ def _rms(y: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(y))))
 
 
-def _candidate_peaks(y: np.ndarray, limit: int = 16) -> np.ndarray:
-    """Indices of interior local maxima of y close to its largest sample, best first."""
+def _candidate_peaks(y: np.ndarray, margin: float, limit: int = 64) -> np.ndarray:
+    """Interior local maxima of y within ``margin`` * (max - min) of its largest sample,
+    best first (at most ``limit``)."""
     interior = np.flatnonzero((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:])) + 1
     if interior.size == 0:
         return interior
     spread = max(float(np.max(y) - np.min(y)), np.finfo(float).tiny)
-    near = interior[y[interior] >= np.max(y) - 1e-2 * spread]
+    near = interior[y[interior] >= np.max(y) - margin * spread]
     return near[np.argsort(-y[near])][:limit]
+
+
+def _peak_margin(response: TimeResponse) -> float:
+    """How far below the largest sample a sampled peak can be and still hide the true one.
+
+    A sampled cosine of angular frequency omega is at most 1 - cos(omega dt / 2)
+    ~ (omega dt)^2 / 8 of its amplitude below its peak; twice that, at least 1 %, for the
+    fastest mode of an exact solution (1 % otherwise).
+    """
+    if response.exact is None:
+        return 1e-2
+    dt = float(np.max(np.diff(response.t)))
+    return min(1.0, max(1e-2, (response.exact.fastest_omega * dt) ** 2 / 4))
 
 
 def _parabola_vertex(t: np.ndarray, y: np.ndarray, k: int) -> tuple[float, float]:
@@ -494,11 +588,13 @@ def _parabola_vertex(t: np.ndarray, y: np.ndarray, k: int) -> tuple[float, float
 
 
 def _newton_peak(exact: BumpSolution, name: str, sign: float, t_start: float, lo: float,
-                 hi: float) -> float:
-    """Largest sign * y found by Newton on y' = 0 in [lo, hi]; every value is exact."""
+                 hi: float) -> tuple[float, float]:
+    """(value, time) of the largest sign * y found by Newton on y' = 0 in [lo, hi].
+
+    Every value returned is an exact evaluation of the response, never an extrapolation."""
     t = t_start
     y, dy, ddy = exact.output_derivatives(name, t)
-    best = sign * y
+    best, t_best = sign * y, t
     for _ in range(12):
         if sign * ddy >= 0:  # not locally concave in sign * y: no Newton maximum here
             break
@@ -507,20 +603,20 @@ def _newton_peak(exact: BumpSolution, name: str, sign: float, t_start: float, lo
             break
         t = t_new
         y, dy, ddy = exact.output_derivatives(name, t)
-        best = max(best, sign * y)
-    return best
+        if sign * y > best:
+            best, t_best = sign * y, t
+    return best, t_best
 
 
 def _refined_peak(response: TimeResponse, name: str, signed: np.ndarray, sign: float) -> float:
     """max of ``signed`` = sign * output over the record, refined between samples."""
     t = response.t
     best = float(np.max(signed))
-    for k in _candidate_peaks(signed):
+    for k in _candidate_peaks(signed, _peak_margin(response)):
         t_vertex, value = _parabola_vertex(t, signed, k)
         if response.exact is None:
             best = max(best, value)
         else:
-            best = max(
-                best, _newton_peak(response.exact, name, sign, t_vertex, t[k - 1], t[k + 1])
-            )
+            value, _ = _newton_peak(response.exact, name, sign, t_vertex, t[k - 1], t[k + 1])
+            best = max(best, value)
     return best
