@@ -135,5 +135,5 @@ def test_printed_reading_departs_nowhere():
 def test_markdown_lists_every_claim_and_the_reading(report):
     text = report.to_markdown()
     for claim in CLAIMS:
-        assert claim.statement in text
+        assert claim.statement.replace("|", "\\|") in text
     assert "km/h" in text and "swapped" in text
