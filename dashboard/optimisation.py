@@ -1,0 +1,717 @@
+"""The optimisation tab: settings, Run / Stop, live convergence and swarm, the result card.
+
+The run executes on its own thread (:class:`dashboard.runner.BackgroundRun`); the page polls
+it about ten times a second with a periodic callback and pushes what arrived in one held
+batch (``pn.io.hold``): new convergence points are *streamed* into a Bokeh
+``ColumnDataSource``, the swarm's positions replace the swarm sources. Bokeh models are only
+ever touched on the session's event loop (``pn.state.execute``), never from the worker.
+
+Display units: stiffnesses in kN/m, damping in kN s/m, tyre loads in kN (the objective of
+the RMS body-acceleration problem stays in m/s^2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+import panel as pn
+import param
+from bokeh.models import (
+    ColorBar,
+    ColumnDataSource,
+    FixedTicker,
+    HoverTool,
+    LinearColorMapper,
+    Range1d,
+)
+from bokeh.palettes import Viridis256
+from bokeh.plotting import figure
+from panel.io.callbacks import PeriodicCallback
+
+from dashboard.runner import BackgroundRun, RunUpdate
+from dashboard.state import AppState
+from model.problem import unsprung_natural_frequency
+from model.vehicle import QuarterCar
+
+POLL_PERIOD_MS = 100
+"""How often the page takes what the run produced (ms): at most ~10 plot updates per second."""
+
+KN_PER_N = 1e-3
+TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
+
+OBJECTIVE_AXES = {
+    # objective: (axis quantity, display unit, display scale from SI)
+    "max_dtl_bump": ("max |DTL| over the bump", "kN", KN_PER_N),
+    "rms_dtl_random": ("RMS DTL on the random road", "kN", KN_PER_N),
+    "rms_ba_random": ("RMS body acceleration on the random road", "m/s²", 1.0),
+}
+
+ALGORITHM_LABELS = {"PSO (particle swarm)": "pso", "GA (genetic algorithm)": "ga"}
+
+MAIN_SETTINGS = {
+    "pso": ("n_particles", "n_iterations", "seed", "W", "c1", "c2"),
+    "ga": ("population_size", "n_generations", "seed", "crossover_probability", "n_elites"),
+}
+"""Settings shown first; every other setting of the optimiser is under 'Advanced'."""
+
+SETTING_WIDGETS = {
+    "n_particles": {"type": pn.widgets.IntInput, "name": "Particles", "start": 1},
+    "n_iterations": {"type": pn.widgets.IntInput, "name": "Iterations", "start": 1},
+    "population_size": {"type": pn.widgets.IntInput, "name": "Population size", "start": 2},
+    "n_generations": {"type": pn.widgets.IntInput, "name": "Generations", "start": 1},
+    "seed": {"type": pn.widgets.LiteralInput, "name": "Seed (integer; None = fresh)"},
+    "W": {"name": "Inertia weight W (constant)"},
+    "c1": {"name": "c1 (pull to own best)"},
+    "c2": {"name": "c2 (pull to swarm best)"},
+    "ftol": {"name": "Stall tolerance ftol (objective units, N)"},
+    "mutation_probability": {
+        "type": pn.widgets.FloatInput,
+        "name": "Mutation probability per gene (empty: 1/3)",
+        "start": 0.0,
+        "end": 1.0,
+        "step": 0.05,
+    },
+    "penalty_factor": {"name": "Penalty factor (N per Hz)"},
+}
+
+BOUNDS_WIDGETS = {
+    "kt_bounds": ("k_t (N/m)", 0.0, 4e6, 1e4),
+    "ks_bounds": ("k_s (N/m)", 0.0, 4e6, 1e4),
+    "cs_bounds": ("c_s (N s/m)", 0.0, 4e5, 1e3),
+}
+
+BOUNDS_READINGS = {
+    "swapped": "Swapped labels: 1e5 ≤ k_s ≤ 3e6, 1.5e6 ≤ k_t ≤ 2e6 N/m (admits the paper's design)",
+    "printed": "As printed: 1e5 ≤ k_t ≤ 3e6, 1.5e6 ≤ k_s ≤ 2e6 N/m (excludes the paper's design)",
+    "custom": "Custom bounds (edited)",
+}
+
+STOP_REASONS = {
+    "max_iterations": "iteration budget spent",
+    "stall": "no improvement for the stall window",
+    "stopped": "stopped by the user",
+    "callback": "stopped by a callback",
+    "running": "still running",
+}
+
+
+# ------------------------------------------------------------------------ pure helpers
+def on_page(callback) -> None:
+    """Run ``callback`` where the session's Bokeh models may change.
+
+    Widget callbacks and periodic callbacks run on Panel's thread pool when the server has
+    one (``--num-threads``); Bokeh models (our figures' sources and ranges) may only change
+    on the session's event loop, holding the document lock. ``pn.state.execute`` runs the
+    callback at once when that already holds (and outside a server), else schedules it as
+    the document's next tick.
+    """
+    pn.state.execute(callback)
+
+
+def requested_evaluations(optimizer) -> int:
+    """Objective evaluations a run of ``optimizer`` will cost at most.
+
+    PSO: ``n_particles * (n_iterations + 1)`` (the initial swarm, then every iteration);
+    GA: ``P + G (P - n_elites)`` (elites keep their values). See model/pso.py, model/ga.py.
+    """
+    if hasattr(optimizer, "n_particles"):
+        return int(optimizer.n_particles) * (int(optimizer.n_iterations) + 1)
+    if hasattr(optimizer, "population_size"):
+        size = int(optimizer.population_size)
+        return size + int(optimizer.n_generations) * (size - int(optimizer.n_elites))
+    raise TypeError(f"unknown optimiser {type(optimizer).__name__}")
+
+
+def request_problem(optimizer, problem, max_evaluations: int) -> str | None:
+    """Why this run must not start (a readable sentence), or None when it can."""
+    requested = requested_evaluations(optimizer)
+    if requested > max_evaluations:
+        return (
+            f"This run would cost {requested:,} objective evaluations, above this server's cap "
+            f"of {max_evaluations:,}. Use fewer particles or iterations."
+        )
+    try:
+        problem.validate()
+        optimizer.check_settings(problem)
+    except ValueError as error:
+        return f"Cannot run: {error}."
+    if not problem.constraint_satisfiable():
+        low, high = problem.frequency_range()
+        return (
+            "No design within these bounds can meet the constraint: the unsprung natural "
+            f"frequency spans {low:.2f}-{high:.2f} Hz there, but must lie in "
+            f"{problem.f_lo:g}-{problem.f_hi:g} Hz. Widen the k_s or k_t bounds or the "
+            "frequency band."
+        )
+    return None
+
+
+def objective_axis_label(objective: str) -> str:
+    quantity, unit, _scale = OBJECTIVE_AXES[objective]
+    return f"{quantity} ({unit})"
+
+
+def format_objective(value: float, objective: str) -> str:
+    _quantity, unit, scale = OBJECTIVE_AXES[objective]
+    if not math.isfinite(value):
+        return "n/a"
+    digits = 2 if unit == "kN" else 3
+    return f"{value * scale:.{digits}f} {unit}"
+
+
+def swarm_columns(progress, objective: str, names=("kt", "ks", "cs")) -> dict[str, dict]:
+    """Feasible / infeasible members and the best design, in display units (kN/m, kN s/m)."""
+    scale = OBJECTIVE_AXES[objective][2]
+    positions = np.asarray(progress.positions, dtype=float)
+    column = {name: positions[:, i] for i, name in enumerate(names)}
+    feasible = np.asarray(progress.feasible, dtype=bool)
+    values = np.asarray(progress.values, dtype=float) * scale
+
+    def subset(mask: np.ndarray) -> dict:
+        return {
+            "ks": column["ks"][mask] * KN_PER_N,
+            "cs": column["cs"][mask] * KN_PER_N,
+            "kt": column["kt"][mask] * KN_PER_N,
+            "value": values[mask],
+        }
+
+    best = progress.best_x
+    return {
+        "feasible": subset(feasible),
+        "infeasible": subset(~feasible),
+        "best": {
+            "ks": [best["ks"] * KN_PER_N],
+            "cs": [best["cs"] * KN_PER_N],
+            "kt": [best["kt"] * KN_PER_N],
+            "value": [progress.best_fun * scale],
+        },
+    }
+
+
+def log_ticks(low: float, high: float) -> list[float]:
+    """1-2-5 ticks within [low, high] (positive), for readable log axes."""
+    if not (0.0 < low < high):
+        return []
+    ticks = []
+    for decade in range(math.floor(math.log10(low)), math.ceil(math.log10(high)) + 1):
+        for mantissa in (1.0, 2.0, 5.0):
+            tick = mantissa * 10.0**decade
+            if low * (1 - 1e-9) <= tick <= high * (1 + 1e-9):
+                ticks.append(tick)
+    return ticks
+
+
+def log_axis_range(low: float, high: float, fraction: float = 0.04) -> tuple[float, float]:
+    """A positive range around [low, high], padded by ``fraction`` of its log span."""
+    high = max(high, 1e-12)
+    low = low if low > 0.0 else high * 1e-3
+    ratio = (high / low) ** fraction if high > low else 1.1
+    return low / ratio, high * ratio
+
+
+# ------------------------------------------------------------------------ live figures
+@dataclass
+class ConvergenceFigure:
+    """Best and mean feasible objective per iteration; the data is streamed in."""
+
+    figure: figure
+    source: ColumnDataSource
+
+    @classmethod
+    def build(cls, objective: str, n_iterations: int) -> ConvergenceFigure:
+        source = ColumnDataSource(
+            {"iteration": [], "best": [], "mean_feasible": []}, name="convergence"
+        )
+        fig = figure(
+            title="Convergence",
+            height=340,
+            sizing_mode="stretch_width",
+            min_width=320,
+            tools=TOOLS,
+            active_scroll=None,
+            x_axis_label="iteration (log scale)",
+            y_axis_label=objective_axis_label(objective),
+            x_axis_type="log",
+            x_range=Range1d(1, max(n_iterations, 2)),
+            name="convergence_figure",
+        )
+        fig.toolbar.logo = None
+        fig.line(
+            "iteration", "mean_feasible", source=source, line_width=1.5, line_dash="dashed",
+            color="#7f7f7f", legend_label="mean of feasible members",
+        )
+        fig.line(
+            "iteration", "best", source=source, line_width=2.5, color="#7b3294",
+            legend_label="best so far",
+        )
+        fig.legend.location = "top_right"
+        fig.legend.click_policy = "hide"
+        return cls(fig, source)
+
+    def reset(self, objective: str, n_iterations: int) -> None:
+        self.source.data = {"iteration": [], "best": [], "mean_feasible": []}
+        self.figure.x_range.update(start=1, end=max(n_iterations, 2))
+        self.figure.yaxis.axis_label = objective_axis_label(objective)
+
+    def stream(self, update: RunUpdate, objective: str) -> None:
+        scale = OBJECTIVE_AXES[objective][2]
+        self.source.stream(
+            {
+                "iteration": update.iterations,
+                "best": update.best * scale,
+                "mean_feasible": update.mean_feasible * scale,
+            }
+        )
+
+
+@dataclass
+class SwarmFigure:
+    """The swarm (or population) in the k_s-c_s plane, k_t as colour, the best as a star."""
+
+    figure: figure
+    sources: dict[str, ColumnDataSource]
+    color_mapper: LinearColorMapper
+
+    @classmethod
+    def build(cls, problem) -> SwarmFigure:
+        empty = {"ks": [], "cs": [], "kt": [], "value": []}
+        sources = {
+            kind: ColumnDataSource(dict(empty), name=f"swarm:{kind}")
+            for kind in ("feasible", "infeasible", "best")
+        }
+        mapper = LinearColorMapper(palette=Viridis256, low=0.0, high=1.0)
+        fig = figure(
+            title="Swarm in the k_s-c_s plane (colour: k_t)",
+            height=340,
+            sizing_mode="stretch_width",
+            min_width=320,
+            tools=TOOLS,
+            active_scroll=None,
+            x_axis_label="suspension stiffness k_s (kN/m, log scale)",
+            y_axis_label="damping c_s (kN·s/m, log scale)",
+            x_axis_type="log",
+            y_axis_type="log",
+            x_range=Range1d(1, 10),
+            y_range=Range1d(1, 10),
+            name="swarm_figure",
+        )
+        fig.toolbar.logo = None
+        color = {"field": "kt", "transform": mapper}
+        fig.scatter(
+            "ks", "cs", source=sources["infeasible"], marker="x", size=9, line_width=2,
+            line_color=color, line_alpha=0.55, legend_label="infeasible (frequency)",
+        )
+        fig.scatter(
+            "ks", "cs", source=sources["feasible"], marker="circle", size=9,
+            fill_color=color, fill_alpha=0.9, line_color="#222222", line_width=0.6,
+            legend_label="feasible",
+        )
+        fig.scatter(
+            "ks", "cs", source=sources["best"], marker="star", size=22, fill_color="#ff3b30",
+            line_color="#000000", line_width=1.2, legend_label="global best",
+        )
+        fig.add_tools(
+            HoverTool(
+                tooltips=[
+                    ("k_s", "@ks{0,0.0} kN/m"),
+                    ("c_s", "@cs{0,0.00} kN·s/m"),
+                    ("k_t", "@kt{0,0} kN/m"),
+                    ("objective", "@value{0.000}"),
+                ]
+            )
+        )
+        fig.add_layout(
+            ColorBar(color_mapper=mapper, title="k_t (kN/m)", width=10, label_standoff=6),
+            "right",
+        )
+        fig.legend.location = "top_right"
+        fig.legend.background_fill_alpha = 0.7
+        swarm = cls(fig, sources, mapper)
+        swarm.set_bounds(problem)
+        return swarm
+
+    def set_bounds(self, problem) -> None:
+        """Axes and colour scale spanning the problem's bounds (kN/m, kN s/m)."""
+        ks_lo, ks_hi = (value * KN_PER_N for value in problem.ks_bounds)
+        cs_lo, cs_hi = (value * KN_PER_N for value in problem.cs_bounds)
+        kt_lo, kt_hi = (value * KN_PER_N for value in problem.kt_bounds)
+        for axis, (low, high), fig_range in (
+            (self.figure.xaxis, (ks_lo, ks_hi), self.figure.x_range),
+            (self.figure.yaxis, (cs_lo, cs_hi), self.figure.y_range),
+        ):
+            if low < high:
+                start, end = log_axis_range(low, high)
+                fig_range.update(start=start, end=end)
+                axis.ticker = FixedTicker(ticks=log_ticks(start, end))
+        if kt_lo < kt_hi:
+            self.color_mapper.update(low=kt_lo, high=kt_hi)
+
+    def clear(self) -> None:
+        for source in self.sources.values():
+            source.data = {"ks": [], "cs": [], "kt": [], "value": []}
+
+    def show(self, progress, objective: str) -> None:
+        for kind, data in swarm_columns(progress, objective).items():
+            self.sources[kind].data = data
+
+
+# ------------------------------------------------------------------------ the view
+class OptimisationView(pn.viewable.Viewer):
+    """Run PSO or GA on the session's problem and watch it converge, then apply the optimum."""
+
+    state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
+
+    running = param.Boolean(default=False, doc="True while a run is in progress.")
+    message = param.String(default="", doc="Readable status or error of the last request.")
+    message_type = param.Selector(
+        objects=["info", "success", "warning", "danger"], default="info", doc="Alert style."
+    )
+
+    def __init__(self, **params):
+        params.setdefault("state", AppState())
+        super().__init__(**params)
+        self._run: BackgroundRun | None = None
+        self._run_objective = self.state.problem.objective
+        self._run_iterations = self.state.optimizer.iteration_budget()
+        self._poll: PeriodicCallback | None = None
+        self.convergence = ConvergenceFigure.build(self._run_objective, self._run_iterations)
+        self.swarm = SwarmFigure.build(self.state.problem)
+        self._build_widgets()
+        self._layout = self._build_layout()
+        self.state.problem.param.watch(self._on_problem_change, list(self.state.problem.param))
+        for optimizer in (self.state.pso, self.state.ga):
+            optimizer.param.watch(self._on_settings_change, list(optimizer.param))
+        self.state.param.watch(self._on_algorithm_change, "algorithm")
+        self.state.param.watch(self._on_result_change, "result")
+        self._on_settings_change()
+        if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
+            pn.state.on_session_destroyed(self._on_session_destroyed)
+
+    # -- widgets ------------------------------------------------------------------------
+    def _settings_panel(self, optimizer) -> pn.Column:
+        main = list(MAIN_SETTINGS[optimizer.algorithm])
+        advanced = [name for name in optimizer.param if name not in main and name != "name"]
+        widgets = {name: spec for name, spec in SETTING_WIDGETS.items() if name in optimizer.param}
+        common = {"show_name": False, "widgets": widgets, "sizing_mode": "stretch_width"}
+        return pn.Column(
+            pn.Param(optimizer, parameters=main, **common),
+            pn.Card(
+                pn.Param(optimizer, parameters=advanced, **common),
+                title="Advanced settings",
+                collapsed=True,
+                sizing_mode="stretch_width",
+            ),
+            sizing_mode="stretch_width",
+        )
+
+    def _build_widgets(self) -> None:
+        state = self.state
+        self.algorithm_widget = pn.widgets.RadioButtonGroup.from_param(
+            state.param.algorithm, options=ALGORITHM_LABELS, name="", button_type="primary",
+            button_style="outline", sizing_mode="stretch_width",
+        )
+        self._settings = {
+            "pso": self._settings_panel(state.pso),
+            "ga": self._settings_panel(state.ga),
+        }
+        self._settings["ga"].visible = state.algorithm == "ga"
+        self._settings["pso"].visible = state.algorithm == "pso"
+        self.budget_text = pn.pane.Markdown("", margin=(0, 10), styles={"font-size": "0.9em"})
+
+        self.reading_widget = pn.widgets.Select(
+            name="Bounds reading of Eq. (4)",
+            options={"Swapped k_s/k_t labels (default)": "swapped", "As printed": "printed",
+                     "Custom": "custom"},
+            value=state.problem.bounds_reading,
+            sizing_mode="stretch_width",
+        )
+        self.reading_widget.param.watch(self._on_reading_selected, "value")
+        self.reading_text = pn.pane.Markdown("", margin=(0, 10), styles={"font-size": "0.9em"})
+        problem_widgets = {
+            name: {
+                "type": pn.widgets.EditableRangeSlider, "name": label, "start": start,
+                "end": end, "step": step, "format": "0,0",
+            }
+            for name, (label, start, end, step) in BOUNDS_WIDGETS.items()
+        }
+        problem_widgets.update(
+            objective={"name": "Objective (minimised)"},
+            f_lo={"name": "Unsprung frequency, lowest (Hz)"},
+            f_hi={"name": "Unsprung frequency, highest (Hz)"},
+        )
+        self.problem_widgets = pn.Param(
+            state.problem,
+            parameters=["objective", *BOUNDS_WIDGETS, "f_lo", "f_hi"],
+            widgets=problem_widgets,
+            show_name=False,
+            sizing_mode="stretch_width",
+        )
+
+        self.run_button = pn.widgets.Button(name="▶ Run", button_type="success", width=110)
+        self.stop_button = pn.widgets.Button(
+            name="■ Stop", button_type="danger", width=110, disabled=True
+        )
+        self.apply_button = pn.widgets.Button(
+            name="Apply to model", button_type="primary", disabled=True, width=160
+        )
+        self.run_button.on_click(lambda _event: self.start_run())
+        self.stop_button.on_click(lambda _event: self.stop_run())
+        self.apply_button.on_click(lambda _event: self.apply_result())
+        self.progress_bar = pn.indicators.Progress(
+            value=0, max=max(self._run_iterations, 1), sizing_mode="stretch_width",
+            bar_color="success", height=20, margin=(12, 10),
+        )
+        self.status_text = pn.pane.Markdown("Ready.", margin=(0, 10))
+        self.alert = pn.pane.Alert("", alert_type="info", visible=False, margin=(5, 10))
+        self.result_pane = pn.pane.Markdown(
+            "No result yet: press **Run**.", sizing_mode="stretch_width"
+        )
+        self._on_reading_changed()
+
+    def _build_layout(self) -> pn.viewable.Viewable:
+        controls = pn.Column(
+            pn.pane.Markdown("#### Algorithm", margin=(0, 10)),
+            self.algorithm_widget,
+            self._settings["pso"],
+            self._settings["ga"],
+            self.budget_text,
+            pn.pane.Markdown("#### Problem", margin=(0, 10)),
+            self.reading_widget,
+            self.reading_text,
+            self.problem_widgets,
+            width=340,
+            scroll=True,
+            styles={"border-right": "1px solid #ddd"},
+        )
+        convergence = pn.pane.Bokeh(self.convergence.figure, sizing_mode="stretch_width")
+        swarm = pn.pane.Bokeh(self.swarm.figure, sizing_mode="stretch_width")
+        result_card = pn.Card(
+            self.result_pane,
+            self.apply_button,
+            title="Result",
+            collapsible=False,
+            sizing_mode="stretch_width",
+        )
+        main = pn.Column(
+            pn.Row(self.run_button, self.stop_button, self.progress_bar,
+                   sizing_mode="stretch_width"),
+            self.status_text,
+            self.alert,
+            pn.Row(convergence, swarm, sizing_mode="stretch_width"),
+            result_card,
+            sizing_mode="stretch_width",
+        )
+        return pn.Row(controls, main, sizing_mode="stretch_width")
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        return self._layout
+
+    # -- reactions to the settings ------------------------------------------------------
+    def _on_algorithm_change(self, _event=None) -> None:
+        for name, panel in self._settings.items():
+            panel.visible = name == self.state.algorithm
+        self._on_settings_change()
+
+    def _on_settings_change(self, *_events) -> None:
+        optimizer = self.state.optimizer
+        requested = requested_evaluations(optimizer)
+        cap = self.state.max_evaluations
+        over = " — **above the cap**" if requested > cap else ""
+        self.budget_text.object = (
+            f"Budget: {requested:,} evaluations (cap {cap:,}){over}"
+        )
+
+    def _on_problem_change(self, *_events) -> None:
+        self._on_reading_changed()
+        if not self.running:
+            on_page(lambda: self.swarm.set_bounds(self.state.problem))
+
+    def _on_reading_changed(self) -> None:
+        reading = self.state.problem.bounds_reading
+        if self.reading_widget.value != reading:
+            self.reading_widget.value = reading
+        self.reading_text.object = f"Active: {BOUNDS_READINGS[reading]}"
+
+    def _on_reading_selected(self, event) -> None:
+        problem = self.state.problem
+        if event.new == "custom" or event.new == problem.bounds_reading:
+            return
+        preset = type(problem).preset(event.new)
+        problem.param.update(**{name: getattr(preset, name) for name in BOUNDS_WIDGETS})
+
+    def _on_result_change(self, _event=None) -> None:
+        self.apply_button.disabled = self.state.result is None
+
+    # -- messages -----------------------------------------------------------------------
+    def _say(self, message: str, kind: str = "info") -> None:
+        self.message, self.message_type = message, kind
+        self.alert.param.update(object=message, alert_type=kind, visible=bool(message))
+
+    # -- run control --------------------------------------------------------------------
+    def start_run(self) -> bool:
+        """Start a run of the selected optimiser; False (and a message) if it cannot start."""
+        if self.running:
+            return False
+        state = self.state
+        optimizer, problem = state.optimizer, state.problem
+        reason = request_problem(optimizer, problem, state.max_evaluations)
+        if reason is not None:
+            self._say(reason, "danger")
+            return False
+        self._run_objective = problem.objective
+        self._run_iterations = optimizer.iteration_budget()
+        self._run_problem = problem
+        on_page(partial(self._reset_figures, problem))
+        self.progress_bar.param.update(value=0, max=max(self._run_iterations, 1))
+        self._say("")
+        self._run = BackgroundRun.for_optimizer(optimizer, problem)
+        self._run.start()
+        self.running = True
+        self.run_button.disabled, self.stop_button.disabled = True, False
+        self.status_text.object = f"Running {optimizer.algorithm.upper()}…"
+        self._start_polling()
+        return True
+
+    def _reset_figures(self, problem) -> None:
+        with pn.io.hold():
+            self.convergence.reset(self._run_objective, self._run_iterations)
+            self.swarm.clear()
+            self.swarm.set_bounds(problem)
+
+    def stop_run(self) -> None:
+        """Ask the current run to stop (it ends within one iteration)."""
+        if self._run is not None:
+            self._run.stop()
+            self.stop_button.disabled = True
+            self.status_text.object = "Stopping…"
+
+    def join(self, timeout: float | None = None) -> bool:
+        """Wait for the run's thread to end (tests and scripts); True once it has."""
+        return True if self._run is None else self._run.join(timeout)
+
+    def apply_result(self) -> None:
+        """Copy the last optimum into the session's car: every other view follows."""
+        self.state.apply_result()
+        if self.state.result is not None:
+            self._say(
+                "Applied: the time and frequency views now show the optimum as the current "
+                "design.",
+                "success",
+            )
+
+    # -- polling ------------------------------------------------------------------------
+    def _start_polling(self) -> None:
+        self._stop_polling()
+        self._poll = PeriodicCallback(
+            callback=self._poll_tick, period=POLL_PERIOD_MS, background=True
+        )
+        self._poll.start()
+
+    def _stop_polling(self) -> None:
+        poll, self._poll = self._poll, None
+        if poll is not None:
+            try:
+                poll.stop()
+            except Exception:  # the session may already be gone
+                pass
+
+    def _poll_tick(self) -> None:
+        on_page(self.flush)
+
+    def flush(self) -> None:
+        """Push what the run produced since the last flush into the page (one batch)."""
+        run = self._run
+        if run is None:
+            return
+        update = run.drain()
+        if update.empty:
+            return
+        with pn.io.hold():
+            if update.iterations.size:
+                self.convergence.stream(update, self._run_objective)
+            if update.latest is not None:
+                self.swarm.show(update.latest, self._run_objective)
+                self._show_progress(update.latest)
+            if update.finished:
+                self._finish(update)
+
+    def _show_progress(self, progress) -> None:
+        self.progress_bar.value = min(int(progress.iteration), self.progress_bar.max)
+        feasible = "" if progress.best_feasible else " (infeasible)"
+        self.status_text.object = (
+            f"Iteration **{progress.iteration:,}** / {self._run_iterations:,} · "
+            f"{progress.n_evaluations:,} evaluations · best "
+            f"**{format_objective(progress.best_fun, self._run_objective)}**{feasible} · "
+            f"{progress.elapsed:.1f} s"
+        )
+
+    def _finish(self, update: RunUpdate) -> None:
+        self._stop_polling()
+        self.running = False
+        self.run_button.disabled, self.stop_button.disabled = False, True
+        if update.error is not None:
+            self._say(f"The run failed: {update.error}", "danger")
+            self.status_text.object = "Failed."
+            return
+        result = update.result
+        self.state.result = result
+        self.result_pane.object = result_markdown(result, self._run_problem)
+        self.status_text.object = (
+            f"Finished after {result.iterations:,} iterations "
+            f"({STOP_REASONS.get(result.stop_reason, result.stop_reason)}): best "
+            f"**{format_objective(result.fun, self._run_objective)}**."
+        )
+
+    def _on_session_destroyed(self, _session_context) -> None:
+        if self._run is not None:
+            self._run.stop()
+        self._stop_polling()
+
+
+def result_markdown(result, problem) -> str:
+    """The result card: best design with units, objective, constraint, cost, stop reason."""
+    x = result.x
+    objective = problem.objective
+    frequency = float(unsprung_natural_frequency(x["ks"], x["kt"], problem.mw))
+    constraint = "met" if result.feasible else "**not met**"
+    seed = result.settings.get("seed")
+    seed_text = str(seed) if isinstance(seed, int) else "a Generator (state recorded)"
+    rows = [
+        ("Tyre stiffness k_t", f"{x['kt'] * KN_PER_N:,.1f} kN/m"),
+        ("Suspension stiffness k_s", f"{x['ks'] * KN_PER_N:,.1f} kN/m"),
+        ("Damping c_s", f"{x['cs'] * KN_PER_N:,.3f} kN·s/m"),
+        (OBJECTIVE_AXES[objective][0], f"**{format_objective(result.fun, objective)}**"),
+    ]
+    paper = paper_design_objective(problem)
+    if paper is not None and math.isfinite(result.fun):
+        change = 100.0 * (result.fun - paper) / paper
+        rows.append(
+            ("Paper's PSO design, same problem", f"{format_objective(paper, objective)} "
+             f"(optimum {change:+.1f} %)")
+        )
+    rows += [
+        ("Unsprung natural frequency", f"{frequency:.2f} Hz "
+         f"(band {problem.f_lo:g}-{problem.f_hi:g} Hz: {constraint})"),
+        ("Feasible", "yes" if result.feasible else "no"),
+        ("Evaluations", f"{result.n_evaluations:,} in {result.iterations:,} iterations"),
+        ("Elapsed", f"{result.elapsed:.2f} s"),
+        ("Stop reason", f"{result.stop_reason} ({STOP_REASONS.get(result.stop_reason, '')})"),
+        ("Algorithm", result.algorithm.upper()),
+        ("Seed (to reproduce the run)", seed_text),
+    ]
+    cells = ((name.replace("|", "\\|"), value.replace("|", "\\|")) for name, value in rows)
+    lines = ["| Best design | |", "|---|---|", *(f"| {name} | {value} |" for name, value in cells)]
+    return "\n".join(lines)
+
+
+def paper_design_objective(problem) -> float | None:
+    """The objective of the paper's PSO design (Table 2) on ``problem`` (SI), or None."""
+    design = QuarterCar.preset("paper_pso").design
+    try:
+        values = problem.objective_values(np.array([[design["kt"], design["ks"], design["cs"]]]))
+    except Exception:
+        return None
+    return float(values[0])

@@ -1,0 +1,165 @@
+"""Background runs for the dashboard: an optimiser (or any iterator of progress) on its own thread.
+
+Panel-free on purpose: the worker thread only appends to a lock-protected buffer, and the
+page drains it (``drain()``) from its own thread, at its own pace (the views poll it with a
+periodic callback, about ten times a second). So the page never waits for the computation,
+and the computation never touches a Bokeh model.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import param
+
+
+@dataclass(frozen=True)
+class RunUpdate:
+    """Everything a run produced since the previous ``drain()``.
+
+    ``iterations``, ``best`` and ``mean_feasible`` hold one entry per new iteration (the
+    objective in its SI unit; NaN where no member was feasible); ``latest`` is the newest
+    progress object (for the swarm view), ``result`` is set once the run has finished.
+    """
+
+    iterations: np.ndarray
+    best: np.ndarray
+    mean_feasible: np.ndarray
+    latest: Any = None
+    finished: bool = False
+    result: Any = None
+    error: str | None = None
+
+    @property
+    def empty(self) -> bool:
+        """True when nothing happened since the previous drain."""
+        return self.latest is None and not self.finished
+
+
+@dataclass
+class _Pending:
+    iterations: list = field(default_factory=list)
+    best: list = field(default_factory=list)
+    mean_feasible: list = field(default_factory=list)
+    latest: Any = None
+
+
+def clone_settings(obj: param.Parameterized) -> param.Parameterized:
+    """A new instance with the same parameter values (sub-objects cloned too, watchers not).
+
+    A run works on a clone so that the page's widgets can change the settings during the run
+    without changing the run; ``copy.deepcopy`` would also copy the widgets watching ``obj``.
+    """
+    values = {}
+    for name, value in obj.param.values().items():
+        if name == "name" or obj.param[name].readonly:
+            continue
+        if isinstance(value, param.Parameterized):
+            value = clone_settings(value)
+        values[name] = value
+    return type(obj)(**values)
+
+
+class BackgroundRun:
+    """One optimisation on a daemon thread, stoppable, polled by the page.
+
+    ``start_iterator`` is called on the worker thread and returns an iterator of progress
+    objects with ``stop()`` and ``result()`` (``optimizer.run(problem)`` of the contract).
+    Each progress object must have ``iteration``, ``best_fun`` and ``mean_feasible``.
+    """
+
+    def __init__(self, start_iterator: Callable[[], Iterator]):
+        self._start_iterator = start_iterator
+        self._lock = threading.Lock()
+        self._stop_requested = threading.Event()
+        self._pending = _Pending()
+        self._iterator = None
+        self._finished = False
+        self._reported_finish = False
+        self._result = None
+        self._error: str | None = None
+        self._thread = threading.Thread(target=self._work, name="optimisation-run", daemon=True)
+        self.started_at: float | None = None
+
+    @classmethod
+    def for_optimizer(cls, optimizer, problem) -> BackgroundRun:
+        """A run of ``optimizer.run(problem)`` on clones of both (the page may edit them)."""
+        optimizer, problem = clone_settings(optimizer), clone_settings(problem)
+        return cls(lambda: optimizer.run(problem))
+
+    # -- control (any thread) -------------------------------------------------------------
+    def start(self) -> None:
+        self.started_at = time.monotonic()
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Ask the run to end (thread-safe); it ends within one iteration."""
+        self._stop_requested.set()
+        with self._lock:
+            iterator = self._iterator
+        if iterator is not None:
+            iterator.stop()
+
+    def join(self, timeout: float | None = None) -> bool:
+        """Wait for the worker thread; True once it has ended."""
+        if self._thread.ident is not None:
+            self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    @property
+    def stop_requested(self) -> bool:
+        return self._stop_requested.is_set()
+
+    # -- the page's side --------------------------------------------------------------------
+    def drain(self) -> RunUpdate:
+        """Take what the run produced since the previous call (and the result, once, at the end)."""
+        with self._lock:
+            pending, self._pending = self._pending, _Pending()
+            finished = self._finished and not self._reported_finish
+            if finished:
+                self._reported_finish = True
+            result, error = self._result, self._error
+        return RunUpdate(
+            iterations=np.asarray(pending.iterations, dtype=int),
+            best=np.asarray(pending.best, dtype=float),
+            mean_feasible=np.asarray(pending.mean_feasible, dtype=float),
+            latest=pending.latest,
+            finished=finished,
+            result=result if finished else None,
+            error=error if finished else None,
+        )
+
+    # -- worker thread ----------------------------------------------------------------------
+    def _work(self) -> None:
+        result, error = None, None
+        try:
+            iterator = self._start_iterator()
+            with self._lock:
+                self._iterator = iterator
+            if self._stop_requested.is_set():
+                iterator.stop()
+            for progress in iterator:
+                self._record(progress)
+            result = iterator.result()
+        except Exception as exc:  # shown to the user as a message, never as a traceback
+            error = f"{type(exc).__name__}: {exc}"
+        with self._lock:
+            self._result, self._error, self._finished = result, error, True
+
+    def _record(self, progress) -> None:
+        mean = progress.mean_feasible
+        with self._lock:
+            pending = self._pending
+            pending.iterations.append(progress.iteration)
+            pending.best.append(progress.best_fun)
+            pending.mean_feasible.append(np.nan if mean is None else mean)
+            pending.latest = progress
