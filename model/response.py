@@ -24,7 +24,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from scipy.integrate import simpson
+from scipy.linalg import expm
 from scipy.optimize import brentq
+
+from .threads import single_threaded_blas
 
 OUTPUTS = ("xb", "xw", "body_acc", "sws", "dtl")
 """Names of the time-domain outputs, the rows of ``StateSpace.C``."""
@@ -87,6 +90,7 @@ class TimeResponse:
             raise ValueError(f"unknown output {name!r}; outputs are {OUTPUTS + ('road',)}")
         return getattr(self, name)
 
+    @single_threaded_blas
     def metrics(self) -> TimeMetrics:
         """``TimeMetrics`` of this response.
 
@@ -228,40 +232,6 @@ class FrequencyResponse:
 
 
 # ---------------------------------------------------------------------------- exact bump
-_PADE13 = (
-    64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
-    129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
-    40840800.0, 960960.0, 16380.0, 182.0, 1.0,
-)
-_PADE13_THETA = 5.371920351148152
-
-
-def expm(matrix: np.ndarray) -> np.ndarray:
-    """Matrix exponential: scaling and squaring with the [13/13] Pade approximant (Higham
-    2005, the algorithm behind ``scipy.linalg.expm``), in numpy.
-
-    For the 4x4 and 7x7 matrices here it is ~100x faster than ``scipy.linalg.expm``, whose
-    bundled BLAS can spin threads on a loaded machine; the tests check it against scipy.
-    """
-    a = np.asarray(matrix, dtype=float)
-    norm = float(np.max(np.sum(np.abs(a), axis=0))) if a.size else 0.0
-    squarings = max(0, math.ceil(math.log2(norm / _PADE13_THETA))) if norm > 0 else 0
-    a = a / 2.0**squarings
-    b = _PADE13
-    eye = np.eye(a.shape[0])
-    a2 = a @ a
-    a4 = a2 @ a2
-    a6 = a4 @ a2
-    u = a @ (a6 @ (b[13] * a6 + b[11] * a4 + b[9] * a2)
-             + b[7] * a6 + b[5] * a4 + b[3] * a2 + b[1] * eye)
-    v = a6 @ (b[12] * a6 + b[10] * a4 + b[8] * a2) + b[6] * a6 + b[4] * a4 + b[2] * a2 \
-        + b[0] * eye
-    result = np.linalg.solve(v - u, v + u)
-    for _ in range(squarings):
-        result = result @ result
-    return result
-
-
 def _propagate(step: np.ndarray, first: np.ndarray, count: int, block: int = 64) -> np.ndarray:
     """Rows ``step^k @ first`` for k = 0 .. count-1, shape (count, len(first)).
 
@@ -409,6 +379,7 @@ def _outputs_from_states(state_space, states: np.ndarray, road: np.ndarray) -> d
     return {name: y[:, i].copy() for i, name in enumerate(OUTPUTS)}
 
 
+@single_threaded_blas
 def bump_response(car, bump, t_end: float = 5.0, dt: float = 1e-3) -> TimeResponse:
     """Exact response of ``car`` to ``bump`` at t = 0, dt, ... <= t_end (s), from rest."""
     t0, count = _time_grid(t_end, dt)
@@ -444,6 +415,7 @@ def _first_order_hold(A: np.ndarray, B: np.ndarray, h: float):
     return phi, gamma_u - gamma_du, gamma_du
 
 
+@single_threaded_blas
 def profile_response(car, t, road_profile) -> TimeResponse:
     """Exact response of ``car`` to a sampled road, on the times ``t`` (s).
 
@@ -514,6 +486,7 @@ def _band_integral(psd: np.ndarray, f: np.ndarray) -> float:
     return float(simpson(psd * f, x=np.log(f)))
 
 
+@single_threaded_blas
 def road_response(car, road, n_freq: int = 2000) -> FrequencyResponse:
     """Stationary response of ``car`` to ``road`` on ``n_freq`` log-spaced frequencies.
 
@@ -608,8 +581,16 @@ def _newton_peak(exact: BumpSolution, name: str, sign: float, t_start: float, lo
     return best, t_best
 
 
+BUMP_SAMPLES = 64
+"""Exact evaluations across the bump when the record's grid samples it more coarsely."""
+
+
 def _refined_peak(response: TimeResponse, name: str, signed: np.ndarray, sign: float) -> float:
-    """max of ``signed`` = sign * output over the record, refined between samples."""
+    """max of ``signed`` = sign * output over the record, refined between samples.
+
+    A bump shorter than the grid can resolve (a fast bump, or a coarse ``dt``) is also
+    searched on ``BUMP_SAMPLES`` exact evaluations of its own, so no in-bump peak is missed.
+    """
     t = response.t
     best = float(np.max(signed))
     for k in _candidate_peaks(signed, _peak_margin(response)):
@@ -619,4 +600,23 @@ def _refined_peak(response: TimeResponse, name: str, signed: np.ndarray, sign: f
         else:
             value, _ = _newton_peak(response.exact, name, sign, t_vertex, t[k - 1], t[k + 1])
             best = max(best, value)
+    if response.exact is not None:
+        best = max(best, _bump_window_peak(response, name, sign))
+    return best
+
+
+def _bump_window_peak(response: TimeResponse, name: str, sign: float) -> float:
+    """max of sign * output over the bump, from its own exact samples (when the record's
+    grid has fewer than ``BUMP_SAMPLES`` samples on the bump), refined by Newton."""
+    exact = response.exact
+    start, end = max(exact.start, response.t[0]), min(exact.end, response.t[-1])
+    on_grid = np.count_nonzero((response.t >= start) & (response.t <= end))
+    if end <= start or on_grid >= BUMP_SAMPLES:
+        return -math.inf
+    times = np.linspace(start, end, BUMP_SAMPLES)
+    values = np.array([sign * exact.output_derivatives(name, time)[0] for time in times])
+    best = float(np.max(values))
+    for k in _candidate_peaks(values, 1.0, limit=4):
+        value, _ = _newton_peak(exact, name, sign, times[k], times[k - 1], times[k + 1])
+        best = max(best, value)
     return best

@@ -471,26 +471,16 @@ def test_paper_random_road_rms_reductions():
     assert reduction(ga.rms["ba"], pso.rms["ba"]) == pytest.approx(47.3, abs=0.1)
 
 
-# ---------------------------------------------------------------------------- expm
-def test_numpy_expm_matches_scipy():
-    from scipy.linalg import expm as scipy_expm
+def test_bump_shorter_than_the_grid_step_keeps_its_peaks():
+    """At 3.08 km/s (the paper's printed unit) the bump lasts 0.26 ms, shorter than dt."""
+    from model.objective import max_abs_dtl
 
-    from model.response import expm
-
-    rng = np.random.default_rng(12)
-    for row in DESIGNS[::5]:
-        ss = car_of(row).state_space()
-        for tau in (0.0, 1e-4, 1e-3, 0.3, 5.0):
-            reference_value = scipy_expm(ss.A * tau)
-            # normwise: after 5 s of decay the entries are ~1e-11 and rounding is relative
-            # to the squarings' intermediate sizes
-            np.testing.assert_allclose(expm(ss.A * tau), reference_value, rtol=0,
-                                       atol=1e-10 * np.abs(reference_value).max())
-    for _ in range(50):
-        n = int(rng.integers(2, 8))
-        matrix = rng.normal(size=(n, n)) * 10 ** rng.uniform(-3, 1.5)
-        reference_value = scipy_expm(matrix)
-        np.testing.assert_allclose(expm(matrix), reference_value, rtol=0,
-                                   atol=1e-12 * np.abs(reference_value).max())
-    rotation = expm(np.array([[0.0, -math.pi], [math.pi, 0.0]]))  # half a turn
-    np.testing.assert_allclose(rotation, -np.eye(2), atol=1e-15)
+    car, bump = QuarterCar.preset("sun2007_ga"), Bump(speed=3080.0)
+    coarse = car.bump_response(bump, t_end=3.0, dt=1e-3).metrics()
+    fine = car.bump_response(bump, t_end=3.0, dt=bump.duration / 200).metrics()
+    compiled = max_abs_dtl(np.array([[car.kt, car.ks, car.cs]]), bump)[0]
+    assert coarse.max_abs_dtl == pytest.approx(fine.max_abs_dtl, rel=1e-9)
+    assert coarse.max_abs_dtl == pytest.approx(compiled, rel=1e-7)
+    assert coarse.ptp_dtl == pytest.approx(fine.ptp_dtl, rel=1e-9)
+    assert coarse.ptp_body_acc == pytest.approx(fine.ptp_body_acc, rel=1e-9)
+    assert coarse.max_abs_dtl > 0.9 * car.kt * 2 * bump.half_height  # the wheel cannot follow
