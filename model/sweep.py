@@ -330,6 +330,9 @@ class Table1Sweep(param.Parameterized):
                 raise ValueError(f"{name} must be a non-empty list of counts >= 1, not {values}")
             if len(set(values)) != len(values):
                 raise ValueError(f"{name} must not repeat a count: {values}")
+        fixed = {"n_particles", "n_iterations", "seed"} & set(self.swarm_settings)
+        if fixed:
+            raise ValueError(f"swarm_settings cannot set {sorted(fixed)}: the sweep sets them")
         ParticleSwarm(**self.swarm_settings)  # reject unknown or invalid settings early
         tasks = [
             {

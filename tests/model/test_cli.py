@@ -1,0 +1,167 @@
+"""``python -m model optimize|sweep``: smoke tests in a subprocess with small budgets."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from model.cli import SUBCOMMANDS, Subcommand, build_parser, main
+from model.result import OptimizationResult
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "model", *args],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_optimize_pso_prints_design_metrics_and_comparison(tmp_path):
+    out = tmp_path / "result.json"
+    done = run_cli(
+        "optimize", "--particles", "12", "--iterations", "40", "--seed", "2", "--json", str(out)
+    )
+    assert done.returncode == 0, done.stderr
+    text = done.stdout
+    for needle in (
+        "Best design (feasible)",
+        "kN/m",
+        "kN s/m",
+        "max |DTL| bump (kN)",
+        "paper PSO",
+        "Sun 2007 GA",
+        "seed 2",
+        "swapped",
+    ):
+        assert needle in text
+    result = OptimizationResult.from_json(out.read_text())
+    assert result.feasible and result.settings["seed"] == 2
+    assert result.n_evaluations == 12 * 41
+    # the printed objective is the result's value in kN
+    printed = float(re.search(r"objective = ([0-9.]+) kN", text).group(1))
+    assert printed == pytest.approx(result.fun / 1e3, abs=1e-3)
+    # the paper design's max |DTL| (8.49 kN at a = 0.035 m) is in the comparison
+    assert "8.487" in text
+
+
+@pytest.mark.parametrize("algorithm", ["ga", "de"])
+def test_optimize_other_algorithms(algorithm, tmp_path):
+    out = tmp_path / "r.json"
+    done = run_cli(
+        "optimize",
+        "--algorithm",
+        algorithm,
+        "--particles",
+        "10",
+        "--iterations",
+        "15",
+        "--seed",
+        "1",
+        "--bounds",
+        "printed",
+        "--no-progress",
+        "--json",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    assert "bounds (printed)" in done.stdout
+    assert json.loads(out.read_text())["algorithm"] == algorithm
+
+
+def test_optimize_random_road_objective():
+    done = run_cli(
+        "optimize",
+        "--objective",
+        "rms_dtl_random",
+        "--particles",
+        "8",
+        "--iterations",
+        "10",
+        "--seed",
+        "0",
+        "--no-progress",
+    )
+    assert done.returncode == 0, done.stderr
+    assert "RMS dynamic tyre load" in done.stdout
+
+
+def test_bad_input_exits_with_a_message(capsys):
+    for argv, needle in (
+        (["optimize", "--particles", "0"], "--particles"),
+        (["optimize", "--half-height", "-1"], "--half-height"),
+        (["optimize", "--algorithm", "annealing"], "--algorithm"),
+        (["sweep", "--iterations", "0"], "--iterations"),
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+        assert needle in capsys.readouterr().err
+
+
+def test_impossible_constraint_is_reported_and_flagged(capsys, monkeypatch):
+    # in-process: f_lo/f_hi are not CLI options, so build the problem through the registry
+    import model.cli as cli
+
+    def impossible_problem(args):
+        from model.problem import SuspensionProblem
+
+        return SuspensionProblem(f_lo=16.0, f_hi=17.0)
+
+    monkeypatch.setattr(cli, "make_problem", impossible_problem)
+    code = main(
+        ["optimize", "--particles", "5", "--iterations", "5", "--seed", "0", "--no-progress"]
+    )
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "no design within the bounds can meet the constraint" in out
+    assert "INFEASIBLE" in out
+
+
+def test_sweep_prints_table1_beside_the_paper(tmp_path):
+    out = tmp_path / "table.json"
+    done = run_cli(
+        "sweep",
+        "--particles",
+        "30",
+        "5",
+        "--iterations",
+        "30",
+        "--seeds",
+        "2",
+        "--workers",
+        "1",
+        "--half-height",
+        "0.05",
+        "--json",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    assert "Table 1" in done.stdout and "14.45" in done.stdout
+    table = json.loads(out.read_text())
+    assert table["half_height"] == 0.05 and len(table["runs"]) == 4
+
+
+def test_subcommand_registry_accepts_new_commands(capsys):
+    def add_arguments(parser):
+        parser.add_argument("--claim")
+
+    def run(args):
+        print(f"checked {args.claim}")
+        return 0
+
+    extra = Subcommand("paper-check", "check the paper's claims", add_arguments, run)
+    assert main(["paper-check", "--claim", "4.1"], subcommands=SUBCOMMANDS + (extra,)) == 0
+    assert "checked 4.1" in capsys.readouterr().out
+    assert {c.name for c in SUBCOMMANDS} >= {"optimize", "sweep"}
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["paper-check"])
