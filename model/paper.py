@@ -187,9 +187,7 @@ class Evaluation:
 
     def _bump_metrics(self, car: QuarterCar):
         bump = self.reading.bump()
-        dt = min(1e-3, bump.duration / 20.0)
-        t_end = bump.end + 4.5
-        return car.bump_response(bump, t_end=t_end, dt=dt).metrics()
+        return car.bump_response(bump, t_end=bump.end + 4.5, dt=1e-3).metrics()
 
     @cached_property
     def ga_bump(self):
