@@ -42,10 +42,6 @@ PRINTED_BUMP_SPEED = 3.08
 SPEED_UNITS = {"km/h": 1000.0 / 3600.0, "km/s": 1000.0}
 """Metres per second in one of each unit the printed speed may be read in."""
 
-PAPER_TABLE1_OPTIMUM = 12.13e3
-"""Table 1's converged minimum of max |DTL| (N), for Ni = 2000 and Np >= 70."""
-
-
 class PaperReading(param.Parameterized):
     """How to read the paper where its text is ambiguous or mistyped (see NOTES.md).
 

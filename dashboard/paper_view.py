@@ -1,0 +1,246 @@
+"""The "Paper check" tab: every claim of the paper re-computed, with its evidence tag.
+
+The table itself is plain HTML built by :func:`report_table_html`, so the static snapshot
+shows exactly what the live tab shows. The check runs on a worker thread (it includes
+particle-swarm runs of the paper's size); the page polls it a few times a second.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import threading
+
+import panel as pn
+import param
+
+from dashboard.plots import (
+    GA_LABEL,
+    PSO_LABEL,
+    psd_figures,
+    time_history_figures,
+)
+from dashboard.state import AppState
+from model.paper import (
+    CONTRADICTED,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    UNDER_INTERPRETATION,
+    PaperReading,
+    PaperReport,
+    check_paper,
+)
+from model.road import RandomRoad
+from model.vehicle import QuarterCar
+
+OUR_BEST_LABEL = "Our best (paper check)"
+
+TAG_COLORS = {
+    REPRODUCED: "#d9f2e3",
+    UNDER_INTERPRETATION: "#fff3c4",
+    NOT_REPRODUCED: "#f3d9d9",
+    CONTRADICTED: "#e6d3f0",
+}
+"""Background colour of each evidence tag."""
+
+POLL_PERIOD_MS = 250
+
+
+def _number(value: float) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if not math.isfinite(value):
+        return "n/a"
+    if value != 0 and abs(value) < 0.01:
+        return f"{value:.2e}"
+    return f"{value:,.4g}" if abs(value) < 1e5 else f"{value:,.0f}"
+
+
+def report_table_html(report: PaperReport) -> str:
+    """The report as a self-contained HTML table, one colour per evidence tag."""
+    head = (
+        "<tr><th>§</th><th>claim</th><th>printed</th><th>ours</th><th>unit</th>"
+        "<th>evidence</th><th>interpretation needed</th><th>ours, printed text</th>"
+        "<th>note</th></tr>"
+    )
+    rows = []
+    for result in report.results:
+        claim = result.claim
+        cells = (
+            claim.section, claim.statement, _number(claim.printed), _number(result.ours),
+            claim.unit, f"<b>{html.escape(result.tag)}</b>",
+            html.escape(", ".join(result.interpretations)),
+            _number(result.ours_printed_text), html.escape(result.note),
+        )
+        body = "".join(
+            f"<td>{cell if i in (5, 6, 8) else html.escape(str(cell))}</td>"
+            for i, cell in enumerate(cells)
+        )
+        color = TAG_COLORS[result.tag]
+        rows.append(f'<tr style="background:{color}" data-claim="{claim.key}">{body}</tr>')
+    legend = " ".join(
+        f'<span style="background:{color};padding:2px 8px;border-radius:3px">{tag}</span>'
+        for tag, color in TAG_COLORS.items()
+    )
+    reading = "; ".join(html.escape(text) for text in report.reading.values())
+    return (
+        "<style>.paper-check td,.paper-check th{padding:4px 6px;border-bottom:1px solid #ddd;"
+        "vertical-align:top;font-size:13px;text-align:left}</style>"
+        f"<p><b>Reading used:</b> {reading}</p><p>{legend}</p>"
+        f'<table class="paper-check" style="border-collapse:collapse;width:100%">{head}'
+        + "".join(rows)
+        + "</table>"
+    )
+
+
+def comparison_designs(report: PaperReport) -> dict[str, QuarterCar]:
+    """The paper's GA and PSO designs and our best one (if the check found it)."""
+    designs = {GA_LABEL: QuarterCar.preset("sun2007_ga"), PSO_LABEL: QuarterCar.preset("paper_pso")}
+    best = next((r.design for r in report.results if r.design is not None), None)
+    if best is not None:
+        designs[OUR_BEST_LABEL] = QuarterCar.from_design(best)
+    return designs
+
+
+def comparison_layout(report: PaperReport, bump) -> pn.Column:
+    """The paper's designs beside our best on the bump time histories and the road PSDs."""
+    designs = comparison_designs(report)
+    times = time_history_figures(
+        {label: car.bump_response(bump) for label, car in designs.items()}
+    )
+    road = RandomRoad()
+    spectra = psd_figures({label: car.road_response(road) for label, car in designs.items()})
+    return pn.Column(
+        pn.pane.Markdown("### The paper's designs beside our best (bump a = 0.035 m)"),
+        times.panel(),
+        pn.pane.Markdown("### Under the paper's random road"),
+        spectra.panel(),
+        sizing_mode="stretch_width",
+    )
+
+
+class PaperCheckView(pn.viewable.Viewer):
+    """Run the paper check under a chosen reading and show its table and comparisons."""
+
+    state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
+    reading = param.ClassSelector(class_=PaperReading, doc="How the paper is read.")
+    seeds = param.Integer(
+        default=1, bounds=(1, 10), doc="Swarms (70 particles x 2000 iterations) per reading."
+    )
+    report = param.ClassSelector(class_=PaperReport, allow_None=True, doc="The last report.")
+    running = param.Boolean(default=False, doc="Whether a check is running.")
+
+    def __init__(self, **params):
+        params.setdefault("reading", PaperReading())
+        super().__init__(**params)
+        self._worker: threading.Thread | None = None
+        self._progress = (0, 1, "")
+        self._outcome: PaperReport | Exception | None = None
+        self._poller = None
+        self.run_button = pn.widgets.Button(name="Run the paper check", button_type="primary")
+        self.run_button.on_click(self._start)
+        self.progress = pn.indicators.Progress(value=0, max=1, visible=False, width=300)
+        self.status = pn.pane.Markdown("", sizing_mode="stretch_width")
+        self.table = pn.pane.HTML(
+            "<p>Press <b>Run the paper check</b>: every claim is re-computed by the model "
+            "(a few seconds; the optimisation claims run particle swarms of the paper's "
+            "size).</p>",
+            sizing_mode="stretch_width",
+            name="paper_table",
+        )
+        self.comparison = pn.Column(sizing_mode="stretch_width")
+        self.settings = pn.Param(
+            self.reading,
+            parameters=["speed_unit", "bounds", "table1_half_height"],
+            widgets={
+                "speed_unit": {"type": pn.widgets.RadioButtonGroup,
+                               "name": "Bump speed 3.08 read in"},
+                "bounds": {"type": pn.widgets.RadioButtonGroup, "name": "Bounds of Eq. (4)"},
+                "table1_half_height": {"type": pn.widgets.Select,
+                                       "options": {"0.05 m (reproduces)": 0.05,
+                                                   "0.035 m (as printed)": 0.035},
+                                       "name": "Table 1 bump half height"},
+            },
+            show_name=False,
+            default_layout=pn.Row,
+        )
+        self.seeds_input = pn.widgets.IntInput.from_param(
+            self.param.seeds, name="Swarm runs per reading"
+        )
+
+    def _start(self, _event=None) -> None:
+        if self.running:
+            return
+        reading = PaperReading(**{
+            name: getattr(self.reading, name)
+            for name in ("speed_unit", "bounds", "table1_half_height")
+        })
+        self.running = True
+        self.run_button.disabled = True
+        self.progress.visible, self.progress.value = True, 0
+        self.status.object = "Checking the claims..."
+        self._outcome = None
+        self._worker = threading.Thread(
+            target=self._work, args=(reading, self.seeds), daemon=True, name="paper-check"
+        )
+        self._worker.start()
+        if pn.state.curdoc is not None:
+            self._poller = pn.state.add_periodic_callback(self.poll, period=POLL_PERIOD_MS)
+
+    def _work(self, reading: PaperReading, seeds: int) -> None:
+        def progress(done, total, key):
+            self._progress = (done, total, key)
+
+        try:
+            self._outcome = check_paper(reading, seeds=seeds, progress=progress)
+        except Exception as error:  # shown as a message, never as a traceback
+            self._outcome = error
+
+    def wait(self, timeout: float | None = None) -> None:
+        """Block until the running check ends (for scripts and tests), then show it."""
+        if self._worker is not None:
+            self._worker.join(timeout)
+        self.poll()
+
+    def poll(self) -> None:
+        """Show the check's progress, and its result once it has finished."""
+        done, total, key = self._progress
+        self.progress.max, self.progress.value = total, done
+        if key:
+            self.status.object = f"Checked {done} of {total} claims (last: `{key}`)"
+        if self._worker is None or self._worker.is_alive():
+            return
+        self._finish()
+
+    def _finish(self) -> None:
+        if self._poller is not None:
+            self._poller.stop()
+            self._poller = None
+        outcome, self._worker = self._outcome, None
+        self.running = False
+        self.run_button.disabled = False
+        self.progress.visible = False
+        if isinstance(outcome, Exception):
+            self.status.object = f"The check failed: {type(outcome).__name__}: {outcome}"
+            return
+        self.report = outcome
+        counts = {tag: sum(r.tag == tag for r in outcome.results) for tag in TAG_COLORS}
+        self.status.object = "**" + ", ".join(f"{n} {tag}" for tag, n in counts.items()) + "**"
+        self.table.object = report_table_html(outcome)
+        self.comparison[:] = [comparison_layout(outcome, self.state.bump)]
+
+    def __panel__(self):
+        return pn.Column(
+            pn.pane.Markdown(
+                "## Paper check\nEach claim of the paper, re-computed by our model: "
+                "**reproduced** (within the printed precision, as printed), **reproduced under "
+                "an interpretation** (named), **not reproduced** (our value shown) or "
+                "**contradicted** (refuted, with the evidence)."
+            ),
+            pn.Row(self.settings, self.seeds_input, sizing_mode="stretch_width"),
+            pn.Row(self.run_button, self.progress),
+            self.status,
+            self.table,
+            self.comparison,
+            sizing_mode="stretch_width",
+        )
