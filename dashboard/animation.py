@@ -275,7 +275,7 @@ class QuarterCarAnimation:
 
 def _schematic_figure(sources: dict[str, ColumnDataSource], exaggeration: float):
     fig = figure(
-        title=f"Quarter car over the bump (displacements ×{exaggeration:g})",
+        title=f"Quarter car (vertical motion ×{exaggeration:g})",
         width=380,
         height=450,
         x_range=X_RANGE,

@@ -4,7 +4,9 @@ Nothing here needs a server or a session: the live dashboard and the static HTML
 (``dashboard/export.py``) build the same figures from the same functions. Every figure
 reads its data from a named ``ColumnDataSource``; the returned bundles
 (:class:`TimeHistoryFigures`, :class:`FrequencyFigures`, :class:`RmsBars`) update those
-sources in place (``set_response``), so the live page never rebuilds a figure.
+sources in place (``set_response``), so the live page never rebuilds a figure. Each bundle
+lays its figures out either as Panel panes (``.panel()``, what the app uses) or as one Bokeh
+``gridplot`` (``.layout``); a figure can only sit in one of them.
 
 Display units (the only place they appear): road and SWS in mm, body acceleration in m/s^2,
 tyre loads in kN, PSDs in the squares of those per Hz, frequencies in Hz.
@@ -80,11 +82,22 @@ PSD_CHANNELS = {
 }
 
 RMS_CHANNELS = {
-    # key: (title, axis label, FrequencyResponse.rms key, display scale)
-    "ba": ("RMS body acceleration", "m/s²", "ba", 1.0),
-    "sws": ("RMS suspension working space", "mm", "sws", MM_PER_M),
-    "dtl": ("RMS dynamic tyre load", "kN", "dtl", KN_PER_N),
+    # key: (title, unit, FrequencyResponse.rms key, display scale)
+    "ba": ("RMS BA (m/s²)", "m/s²", "ba", 1.0),
+    "sws": ("RMS SWS (mm)", "mm", "sws", MM_PER_M),
+    "dtl": ("RMS DTL (kN)", "kN", "dtl", KN_PER_N),
 }
+
+LEGEND_HEIGHT = 40
+"""Extra height (px) of the panel that carries the design legend above its plot."""
+
+SHORT_LABELS = {
+    CURRENT_LABEL: "Current",
+    GA_LABEL: "GA (2007)",
+    PSO_LABEL: "PSO (paper)",
+    OPTIMUM_LABEL: "Optimum",
+}
+"""Short design names for bar-chart axes and narrow table columns."""
 
 PSD_FREQUENCY_TICKS = [0.1, 0.25, 0.5, 1, 2, 5, 10, 20, 50, 100]
 
@@ -97,6 +110,11 @@ for (const r of others) {
     if (r.visible !== cb_obj.visible) { r.visible = cb_obj.visible }
 }
 """
+
+
+def short_label(label: str) -> str:
+    """A design's short name (for axes and narrow columns)."""
+    return SHORT_LABELS.get(label, label)
 
 
 def design_color(label: str) -> str:
@@ -115,6 +133,22 @@ def _line_style(label: str) -> dict:
 def source_name(kind: str, label: str) -> str:
     """Name of a data source, for finding it in a Bokeh document (e.g. in browser tests)."""
     return f"{kind}:{label}"
+
+
+def _bokeh_grid(figures: Mapping[str, figure]):
+    keys = list(figures)
+    rows = [[figures[k] for k in keys[i:i + 2]] for i in range(0, len(keys), 2)]
+    return gridplot(rows, sizing_mode="stretch_width", merge_tools=False)
+
+
+def _panel_grid(figures: Mapping[str, figure], columns: int = 2):
+    import panel as pn  # only for this helper: the figures themselves are plain Bokeh
+
+    panes = [pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=280, align="end")
+             for fig in figures.values()]
+    rows = [pn.Row(*panes[i:i + columns], sizing_mode="stretch_width")
+            for i in range(0, len(panes), columns)]
+    return pn.Column(*rows, sizing_mode="stretch_width")
 
 
 # ---------------------------------------------------------------------------- time domain
@@ -148,15 +182,40 @@ class TimeHistoryFigures:
     sources: dict[str, ColumnDataSource]
     road_source: ColumnDataSource
     cursors: list[Span]
-    layout: object
     renderers: dict[str, list] = field(default_factory=dict)
 
+    @property
+    def layout(self):
+        """The four panels as a Bokeh ``gridplot`` (use this or :meth:`panel`, not both)."""
+        return _bokeh_grid(self.figures)
+
+    def panel(self, columns: int = 2, panel_height: int | None = None):
+        """The four panels as Panel panes, ``columns`` per row (sizes well in templates).
+
+        With one column the panels stack on their shared time axis (like the paper's
+        Fig. 3) and only the bottom one keeps its "time (s)" label; ``panel_height`` (px)
+        resizes each panel.
+        """
+        if panel_height is not None:
+            for key, fig in self.figures.items():
+                fig.height = panel_height + (LEGEND_HEIGHT if key == "ba" else 0)
+        if columns == 1:
+            for key, fig in self.figures.items():
+                fig.xaxis.axis_label = "time (s)" if key == "dtl" else None
+        return _panel_grid(self.figures, columns)
+
     def set_response(self, label: str, response) -> None:
-        """Show ``response`` (a ``TimeResponse``) as design ``label``, adding it if new."""
+        """Show ``response`` (a ``TimeResponse``) as design ``label``, adding it if new.
+
+        The road panel is left alone (see :meth:`set_road`): it only changes with the bump.
+        """
         if label in self.sources:
             self.sources[label].data = time_history_data(response)
         else:
             self._add_design(label, response)
+
+    def set_road(self, response) -> None:
+        """Show the road of ``response`` (any design's: they share the road)."""
         self.road_source.data = road_history_data(response)
 
     def remove(self, label: str) -> None:
@@ -198,8 +257,9 @@ def _time_figure(key: str, x_range=None) -> figure:
     fig = figure(
         title=title,
         height=230,
+        width=300,  # a small preferred width: the figure stretches to fill its row
         sizing_mode="stretch_width",
-        min_width=320,
+        min_width=280,
         tools=TOOLS,
         active_scroll=None,
         x_axis_label="time (s)",
@@ -228,12 +288,8 @@ def time_history_figures(responses: Mapping[str, object]) -> TimeHistoryFigures:
     for key in ("ba", "sws", "dtl"):
         figures[key] = _time_figure(key, x_range=road_fig.x_range)
     road_source = ColumnDataSource(road_history_data(first), name=source_name("time", "road"))
-    road_line = road_fig.line("t", "road", source=road_source, color=ROAD_COLOR, line_width=2)
-    road_fig.add_layout(
-        Legend(items=[LegendItem(label="bump profile", renderers=[road_line])],
-               orientation="horizontal", location="top_left", click_policy="hide"),
-        "above",
-    )
+    road_fig.line("t", "road", source=road_source, color=ROAD_COLOR, line_width=2,
+                  name="road")
     figures["ba"].add_layout(
         Legend(items=[], orientation="horizontal", location="top_left", click_policy="hide",
                label_text_font_size="9pt"),
@@ -245,18 +301,11 @@ def time_history_figures(responses: Mapping[str, object]) -> TimeHistoryFigures:
                       line_width=1.5, line_alpha=0.8, name="time_cursor")
         fig.add_layout(cursor)
         cursors.append(cursor)
-    layout = gridplot(
-        [[figures["road"], figures["ba"]], [figures["sws"], figures["dtl"]]],
-        sizing_mode="stretch_width",
-        toolbar_location="right",
-        merge_tools=True,
-    )
     bundle = TimeHistoryFigures(
-        figures=figures, sources={}, road_source=road_source, cursors=cursors, layout=layout
+        figures=figures, sources={}, road_source=road_source, cursors=cursors
     )
     for label, response in responses.items():
         bundle.set_response(label, response)
-    bundle.road_source.data = road_history_data(first)
     return bundle
 
 
@@ -275,8 +324,16 @@ class FrequencyFigures:
 
     figures: dict[str, figure]
     sources: dict[str, ColumnDataSource]
-    layout: object
     renderers: dict[str, list] = field(default_factory=dict)
+
+    @property
+    def layout(self):
+        """The four panels as a Bokeh ``gridplot`` (use this or :meth:`panel`, not both)."""
+        return _bokeh_grid(self.figures)
+
+    def panel(self):
+        """The four panels in a 2 x 2 Panel grid (sizes well inside Panel templates)."""
+        return _panel_grid(self.figures)
 
     def set_response(self, label: str, response) -> None:
         """Show ``response`` (a ``FrequencyResponse``) as design ``label``, adding it if new."""
@@ -314,8 +371,9 @@ def _psd_figure(key: str, x_range=None) -> figure:
     fig = figure(
         title=title,
         height=230,
+        width=300,  # a small preferred width: the figure stretches to fill its row
         sizing_mode="stretch_width",
-        min_width=320,
+        min_width=280,
         x_axis_type="log",
         y_axis_type="log",
         tools=TOOLS.replace("xwheel_zoom", "wheel_zoom"),
@@ -345,29 +403,21 @@ def psd_figures(responses: Mapping[str, object]) -> FrequencyFigures:
                label_text_font_size="9pt"),
         "above",
     )
-    road_fig.add_layout(
-        Legend(items=[], orientation="horizontal", location="top_left"), "above"
-    )
-    layout = gridplot(
-        [[figures["road"], figures["ba"]], [figures["sws"], figures["dtl"]]],
-        sizing_mode="stretch_width",
-        toolbar_location="right",
-        merge_tools=True,
-    )
-    bundle = FrequencyFigures(figures=figures, sources={}, layout=layout)
+    bundle = FrequencyFigures(figures=figures, sources={})
     for label, response in responses.items():
         bundle.set_response(label, response)
-    road_renderer = next(r for r in road_fig.renderers if r.name.endswith(":road"))
-    road_fig.select_one({"type": Legend}).items.append(
-        LegendItem(label="road input", renderers=[road_renderer])
-    )
     return bundle
 
 
 def rms_data(responses: Mapping[str, object]) -> dict[str, list]:
-    """Columns ``design``, ``color`` and RMS ``ba`` (m/s^2), ``sws`` (mm), ``dtl`` (kN)."""
+    """Columns ``design`` (short name), ``label``, ``color`` and RMS ``ba`` (m/s^2), ``sws``
+    (mm), ``dtl`` (kN) of ``responses`` (label -> FrequencyResponse)."""
     labels = list(responses)
-    data: dict[str, list] = {"design": labels, "color": [design_color(x) for x in labels]}
+    data: dict[str, list] = {
+        "design": [short_label(x) for x in labels],
+        "label": labels,
+        "color": [design_color(x) for x in labels],
+    }
     for key, (_title, _axis, rms_key, scale) in RMS_CHANNELS.items():
         data[key] = [float(responses[x].rms[rms_key]) * scale for x in labels]
     return data
@@ -379,7 +429,19 @@ class RmsBars:
 
     figures: dict[str, figure]
     source: ColumnDataSource
-    layout: object
+
+    @property
+    def layout(self):
+        """The bar charts as one Bokeh row (use this or :meth:`panel`, not both)."""
+        return gridplot([list(self.figures.values())], sizing_mode="stretch_width",
+                        toolbar_location=None)
+
+    def panel(self):
+        """The bar charts side by side in a Panel row."""
+        import panel as pn
+
+        return pn.Row(*[pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=160)
+                        for fig in self.figures.values()], sizing_mode="stretch_width")
 
     def update(self, responses: Mapping[str, object]) -> None:
         """Replace the bars by those of ``responses`` (label -> FrequencyResponse)."""
@@ -395,28 +457,26 @@ def rms_bars(responses: Mapping[str, object]) -> RmsBars:
     data = rms_data(responses)
     source = ColumnDataSource(data, name="rms_bars")
     figures = {}
-    for key, (title, axis, _rms_key, _scale) in RMS_CHANNELS.items():
+    for key, (title, unit, _rms_key, _scale) in RMS_CHANNELS.items():
         fig = figure(
             title=title,
             x_range=FactorRange(factors=data["design"]),
             height=240,
+            width=200,
             sizing_mode="stretch_width",
-            min_width=220,
+            min_width=150,
             tools="save",
-            y_axis_label=axis,
+            toolbar_location=None,
             name=f"rms_figure:{key}",
         )
-        fig.toolbar.logo = None
         fig.vbar(x="design", top=key, width=0.7, color="color", source=source, alpha=0.9)
-        tooltips = [("design", "@design"), (title, f"@{key}{{0.000}} {axis}")]
+        tooltips = [("design", "@label"), (title, f"@{key}{{0.000}} {unit}")]
         fig.add_tools(HoverTool(tooltips=tooltips))
         fig.y_range.start = 0
-        fig.xaxis.major_label_orientation = math.pi / 8
+        fig.xaxis.major_label_orientation = math.pi / 6
         fig.xgrid.grid_line_color = None
         figures[key] = fig
-    layout = gridplot([list(figures.values())], sizing_mode="stretch_width",
-                      toolbar_location=None)
-    return RmsBars(figures=figures, source=source, layout=layout)
+    return RmsBars(figures=figures, source=source)
 
 
 def road_friendliness_frame(responses: Mapping[str, object]) -> pd.DataFrame:
@@ -459,13 +519,16 @@ _METRIC_SCALES = {
 }
 
 
-def design_metrics(car, response, f_lo: float = 9.8, f_hi: float = 10.2) -> dict[str, float]:
+def design_metrics(
+    car, response, f_lo: float = 9.8, f_hi: float = 10.2, metrics=None
+) -> dict[str, float]:
     """Display-unit metrics of one design's bump response (keys of :data:`METRIC_ROWS`).
 
     ``car`` is the ``QuarterCar``, ``response`` its ``TimeResponse``; ``[f_lo, f_hi]`` (Hz) is
     the band the unsprung natural frequency must lie in. Loads in kN, SWS in mm.
+    ``metrics`` may pass ``response.metrics()`` if it is already known (it is not cheap).
     """
-    metrics = response.metrics().to_dict()
+    metrics = (response.metrics() if metrics is None else metrics).to_dict()
     row = {}
     for key in METRIC_ROWS:
         if key in metrics:

@@ -1,0 +1,316 @@
+"""Sidebar controls: widgets generated from the model's parameters, grouped in cards.
+
+Every slider takes its range from the parameter's ``softbounds`` and its hard limits from
+its ``bounds``; the label names the symbol and the unit shown (km/h for speeds, mm for the
+bump height, SI otherwise). A value the model rejects (out of range, or an inconsistent
+pair such as f_min >= f_max) is not applied: the widget snaps back and a readable message
+appears above the cards, never a traceback.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import panel as pn
+import param
+
+from model.road import ISO8608_CLASSES, RandomRoad
+from model.vehicle import QuarterCar
+
+from .state import AppState
+
+KMH_PER_MS = 3.6
+MM_PER_M = 1e3
+
+
+@dataclass(frozen=True)
+class SliderSpec:
+    """How a parameter is shown: label (with unit), display scale, slider step and format."""
+
+    label: str
+    scale: float = 1.0
+    step: float | None = None
+    format: str = "0,0.[00]"
+
+
+VEHICLE_SLIDERS = {
+    "mb": SliderSpec("Body mass m_b (kg)", step=10.0, format="0,0"),
+    "mw": SliderSpec("Wheel mass m_w (kg)", step=5.0, format="0,0"),
+    "ks": SliderSpec("Suspension stiffness k_s (N/m)", step=1000.0, format="0,0"),
+    "cs": SliderSpec("Damping c_s (N·s/m)", step=100.0, format="0,0"),
+    "kt": SliderSpec("Tyre stiffness k_t (N/m)", step=1000.0, format="0,0"),
+}
+BUMP_SLIDERS = {
+    "half_height": SliderSpec("Half height a (mm)", scale=MM_PER_M, step=0.5, format="0.[0]"),
+    "length": SliderSpec("Length d (m)", step=0.05, format="0.00"),
+    "speed": SliderSpec("Speed V (km/h)", scale=KMH_PER_MS, step=0.01, format="0.00"),
+    "start": SliderSpec("Start t0 (s)", step=0.05, format="0.00"),
+}
+ROAD_SLIDERS = {
+    "G": SliderSpec("Roughness G (10⁻⁶ m^(3−n))", scale=1e6, step=0.01, format="0.[00]"),
+    "n": SliderSpec("Roughness exponent n", step=0.05, format="0.00"),
+    "speed": SliderSpec("Speed V (km/h)", scale=KMH_PER_MS, step=1.0, format="0"),
+    "f_min": SliderSpec("Band start f_min (Hz)", step=0.05, format="0.00"),
+    "f_max": SliderSpec("Band end f_max (Hz)", step=0.5, format="0.0"),
+}
+
+PRESET_BUTTONS = {"Paper PSO": "paper_pso", "Sun 2007 GA": "sun2007_ga"}
+"""Button label -> ``QuarterCar.preset`` name (the paper's Table 2 designs)."""
+
+PAPER_ROAD = {"G": 5e-6, "n": 2.5}
+ROAD_CLASS_OPTIONS = {
+    "Paper (G = 5e-6, n = 2.5)": "paper",
+    **{f"ISO 8608 class {letter}": letter for letter in ISO8608_CLASSES},
+    "Custom (G, n below)": "custom",
+}
+
+
+def readable_error(error: Exception) -> str:
+    """A one-line message for a rejected value (param's messages are already readable)."""
+    text = str(error).strip() or type(error).__name__
+    return text.splitlines()[0]
+
+
+def road_class_of(road: RandomRoad) -> str:
+    """``"paper"``, an ISO 8608 letter A-H, or ``"custom"`` for the road's (G, n)."""
+    if math.isclose(road.G, PAPER_ROAD["G"], rel_tol=1e-9) and math.isclose(
+        road.n, PAPER_ROAD["n"], rel_tol=1e-9
+    ):
+        return "paper"
+    for letter in ISO8608_CLASSES:
+        iso = RandomRoad.iso8608(letter, speed=road.speed)
+        if math.isclose(road.G, iso.G, rel_tol=1e-9) and math.isclose(road.n, iso.n):
+            return letter
+    return "custom"
+
+
+def apply_road_class(road: RandomRoad, road_class: str) -> None:
+    """Set the road's (G, n) to the paper's road or to ISO 8608 class ``road_class``."""
+    if road_class == "custom":
+        return
+    if road_class == "paper":
+        road.param.update(**PAPER_ROAD)
+        return
+    iso = RandomRoad.iso8608(road_class, speed=road.speed)
+    road.param.update(G=iso.G, n=iso.n)
+
+
+class BoundSlider:
+    """An ``EditableFloatSlider`` showing ``scale * obj.<name>``, linked both ways.
+
+    Range = the parameter's softbounds, hard limits = its bounds (both scaled); the model is
+    the judge: a rejected value (``ValueError`` from param or from ``validate(obj)``) is
+    reported through ``on_error`` and the widget returns to the model's value.
+    ``validate(obj, {name: value})`` may check a proposed value against the other
+    parameters before it is applied.
+    """
+
+    def __init__(
+        self,
+        obj: param.Parameterized,
+        name: str,
+        spec: SliderSpec,
+        on_error: Callable[[str], None],
+        on_success: Callable[[], None],
+        validate: Callable[[param.Parameterized, dict], object] | None = None,
+    ):
+        self.obj, self.name, self.spec = obj, name, spec
+        self._on_error, self._on_success, self._validate = on_error, on_success, validate
+        parameter = obj.param[name]
+        soft = parameter.softbounds or parameter.bounds or (None, None)
+        hard = parameter.bounds or (None, None)
+        scale = spec.scale
+        start, end = (None if v is None else v * scale for v in soft)
+        value = getattr(obj, name) * scale
+        self.widget = pn.widgets.EditableFloatSlider(
+            name=spec.label,
+            start=start if start is not None else min(0.0, value),
+            end=end if end is not None else max(1.0, 2 * value),
+            fixed_start=None if hard[0] is None else hard[0] * scale,
+            fixed_end=None if hard[1] is None else hard[1] * scale,
+            step=spec.step or (parameter.step or 0.01) * scale,
+            value=value,
+            format=spec.format,
+            sizing_mode="stretch_width",
+            margin=(2, 10),
+        )
+        self._extend_range(value)
+        self.widget.param.watch(self._push, "value")
+        obj.param.watch(self._pull, name)
+
+    def _extend_range(self, value: float) -> None:
+        if value < self.widget.start:
+            self.widget.start = value
+        if value > self.widget.end:
+            self.widget.end = value
+
+    def _pull(self, event) -> None:
+        value = event.new * self.spec.scale
+        if not math.isclose(self.widget.value, value, rel_tol=1e-12, abs_tol=1e-15):
+            self._extend_range(value)
+            self.widget.value = value
+
+    def _push(self, event) -> None:
+        if event.new is None:
+            self._revert()
+            return
+        value = event.new / self.spec.scale
+        old = getattr(self.obj, self.name)
+        if math.isclose(value, old, rel_tol=1e-12, abs_tol=1e-15):
+            return
+        try:
+            if self._validate is not None:
+                self._validate(self.obj, {self.name: value})
+            self.obj.param.update(**{self.name: value})
+        except (ValueError, TypeError) as error:
+            self._on_error(f"{self.spec.label}: {readable_error(error)}")
+            self._revert()
+            return
+        self._on_success()
+
+    def _revert(self) -> None:
+        self.widget.value = getattr(self.obj, self.name) * self.spec.scale
+
+
+def check_road_band(road: RandomRoad, change: dict) -> None:
+    """Raise a ValueError if ``change`` would make the band empty (f_min >= f_max)."""
+    low = change.get("f_min", road.f_min)
+    high = change.get("f_max", road.f_max)
+    if not low < high:
+        raise ValueError(f"the band needs f_min < f_max (got {low:g} Hz and {high:g} Hz)")
+
+
+def road_class_selector(road: RandomRoad, **kwargs) -> pn.widgets.Select:
+    """A Select of the road's class (paper / ISO 8608 A-H / custom), linked both ways."""
+    selector = pn.widgets.Select(
+        name=kwargs.pop("name", "Road roughness"),
+        options=ROAD_CLASS_OPTIONS,
+        value=road_class_of(road),
+        **kwargs,
+    )
+
+    def push(event):
+        apply_road_class(road, event.new)
+
+    def pull(*_events):
+        selector.value = road_class_of(road)
+
+    selector.param.watch(push, "value")
+    road.param.watch(pull, ["G", "n", "speed"])
+    return selector
+
+
+def design_summary_markdown(car: QuarterCar, f_lo: float, f_hi: float) -> str:
+    """Natural frequencies and the paper's constraint, as a short Markdown text."""
+    f_w = car.unsprung_natural_frequency
+    holds = f_lo <= f_w <= f_hi
+    verdict = "✓ holds" if holds else "✗ violated"
+    return (
+        f"Unsprung natural frequency **{f_w:.2f} Hz** (constraint {f_lo:g}–{f_hi:g} Hz: "
+        f"{verdict})  \nBody bounce {car.body_natural_frequency:.2f} Hz · "
+        f"static tyre load {car.static_tyre_load / 1e3:.2f} kN"
+    )
+
+
+class ControlsView(pn.viewable.Viewer):
+    """The sidebar: vehicle, bump and random-road cards bound to the session's state."""
+
+    state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
+
+    error = param.String(default="", doc="The last rejected input, as a readable sentence.")
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self._alert = pn.pane.Alert(
+            "", alert_type="danger", visible=False, sizing_mode="stretch_width",
+            margin=(5, 10), name="controls_error",
+        )
+        self.param.watch(self._show_error, "error")
+        self._layout = pn.Column(sizing_mode="stretch_width")
+        self._build()
+        self.state.param.watch(lambda _e: self._build(), ["car", "bump", "road"])
+
+    # ---------------------------------------------------------------- building
+    def _slider(self, obj, name, spec, validate=None) -> pn.widgets.EditableFloatSlider:
+        return BoundSlider(
+            obj, name, spec, on_error=self._report, on_success=self._clear, validate=validate
+        ).widget
+
+    def _build(self) -> None:
+        state = self.state
+        self.sliders = {
+            "vehicle": {n: self._slider(state.car, n, s) for n, s in VEHICLE_SLIDERS.items()},
+            "bump": {n: self._slider(state.bump, n, s) for n, s in BUMP_SLIDERS.items()},
+            "road": {
+                n: self._slider(state.road, n, s, validate=check_road_band)
+                for n, s in ROAD_SLIDERS.items()
+            },
+        }
+        self.preset_buttons = {}
+        for label, preset in PRESET_BUTTONS.items():
+            button = pn.widgets.Button(name=label, button_type="light", sizing_mode="stretch_width")
+            button.on_click(lambda _event, preset=preset: self.load_preset(preset))
+            self.preset_buttons[label] = button
+        summary = pn.pane.Markdown(
+            pn.bind(
+                lambda *_: design_summary_markdown(
+                    state.car, state.problem.f_lo, state.problem.f_hi
+                ),
+                state.car.param.mb, state.car.param.mw, state.car.param.ks,
+                state.car.param.kt, state.problem.param.f_lo, state.problem.param.f_hi,
+            ),
+            styles={"font-size": "0.85em"},
+            margin=(0, 10),
+            sizing_mode="stretch_width",
+        )
+        self.road_class = road_class_selector(state.road, sizing_mode="stretch_width",
+                                              margin=(2, 10))
+        vehicle = pn.Card(
+            pn.pane.Markdown("Load a design from the paper's Table 2:", margin=(0, 10)),
+            pn.Row(*self.preset_buttons.values(), sizing_mode="stretch_width"),
+            *self.sliders["vehicle"].values(),
+            summary,
+            title="Vehicle (quarter car)",
+            sizing_mode="stretch_width",
+        )
+        bump = pn.Card(
+            *self.sliders["bump"].values(),
+            pn.pane.Markdown(
+                "The paper's V = 3.08 km/s is read as 3.08 km/h (see the notes).",
+                styles={"font-size": "0.8em", "color": "#555"}, margin=(0, 10),
+            ),
+            title="Bump (time domain)",
+            sizing_mode="stretch_width",
+        )
+        road = pn.Card(
+            self.road_class,
+            *self.sliders["road"].values(),
+            title="Random road (frequency domain)",
+            sizing_mode="stretch_width",
+            collapsed=False,
+        )
+        self.cards = {"vehicle": vehicle, "bump": bump, "road": road}
+        self._layout[:] = [self._alert, vehicle, bump, road]
+
+    # ---------------------------------------------------------------- actions
+    def load_preset(self, preset: str) -> None:
+        """Set the car's design to a Table 2 preset, keeping the masses the user chose."""
+        design = QuarterCar.preset(preset).design
+        self.state.car.param.update(**design)
+        self._clear()
+
+    def _report(self, message: str) -> None:
+        self.error = message
+
+    def _clear(self) -> None:
+        if self.error:
+            self.error = ""
+
+    def _show_error(self, event) -> None:
+        self._alert.object = event.new
+        self._alert.visible = bool(event.new)
+
+    def __panel__(self):
+        return self._layout
