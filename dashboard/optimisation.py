@@ -212,6 +212,42 @@ def log_axis_range(low: float, high: float, fraction: float = 0.04) -> tuple[flo
     return low / ratio, high * ratio
 
 
+class PagePoller:
+    """Calls ``callback`` on the session's event loop every ``period_ms`` until stopped.
+
+    A Panel periodic callback (marked as background work, so the page's busy indicator
+    does not flicker) whose tick hands ``callback`` to :func:`on_page`. Outside a server
+    (tests, scripts) nothing ticks: call ``callback`` yourself.
+    """
+
+    def __init__(self, callback, period_ms: int = POLL_PERIOD_MS):
+        self._callback = callback
+        self._period_ms = period_ms
+        self._periodic: PeriodicCallback | None = None
+
+    @property
+    def active(self) -> bool:
+        return self._periodic is not None
+
+    def start(self) -> None:
+        self.stop()
+        self._periodic = PeriodicCallback(
+            callback=self._tick, period=self._period_ms, background=True
+        )
+        self._periodic.start()
+
+    def stop(self) -> None:
+        periodic, self._periodic = self._periodic, None
+        if periodic is not None:
+            try:
+                periodic.stop()
+            except Exception:  # the session may already be gone
+                pass
+
+    def _tick(self) -> None:
+        on_page(self._callback)
+
+
 # ------------------------------------------------------------------------ live figures
 @dataclass
 class ConvergenceFigure:
@@ -376,7 +412,8 @@ class OptimisationView(pn.viewable.Viewer):
         self._run: BackgroundRun | None = None
         self._run_objective = self.state.problem.objective
         self._run_iterations = self.state.optimizer.iteration_budget()
-        self._poll: PeriodicCallback | None = None
+        self._poller = PagePoller(self.flush)
+        self.latest_progress = None  # the newest Progress shown (model.result.Progress)
         self.convergence = ConvergenceFigure.build(self._run_objective, self._run_iterations)
         self.swarm = SwarmFigure.build(self.state.problem)
         self._build_widgets()
@@ -410,8 +447,8 @@ class OptimisationView(pn.viewable.Viewer):
     def _build_widgets(self) -> None:
         state = self.state
         self.algorithm_widget = pn.widgets.RadioButtonGroup.from_param(
-            state.param.algorithm, options=ALGORITHM_LABELS, name="", button_type="primary",
-            button_style="outline", sizing_mode="stretch_width",
+            state.param.algorithm, options=ALGORITHM_LABELS, label="", color="primary",
+            variant="outline", sizing_mode="stretch_width",
         )
         self._settings = {
             "pso": self._settings_panel(state.pso),
@@ -422,7 +459,7 @@ class OptimisationView(pn.viewable.Viewer):
         self.budget_text = pn.pane.Markdown("", margin=(0, 10), styles={"font-size": "0.9em"})
 
         self.reading_widget = pn.widgets.Select(
-            name="Bounds reading of Eq. (4)",
+            label="Bounds reading of Eq. (4)",
             options={"Swapped k_s/k_t labels (default)": "swapped", "As printed": "printed",
                      "Custom": "custom"},
             value=state.problem.bounds_reading,
@@ -450,12 +487,12 @@ class OptimisationView(pn.viewable.Viewer):
             sizing_mode="stretch_width",
         )
 
-        self.run_button = pn.widgets.Button(name="▶ Run", button_type="success", width=110)
+        self.run_button = pn.widgets.Button(label="▶ Run", color="success", width=110)
         self.stop_button = pn.widgets.Button(
-            name="■ Stop", button_type="danger", width=110, disabled=True
+            label="■ Stop", color="danger", width=110, disabled=True
         )
         self.apply_button = pn.widgets.Button(
-            name="Apply to model", button_type="primary", disabled=True, width=160
+            label="Apply to model", color="primary", disabled=True, width=160
         )
         self.run_button.on_click(lambda _event: self.start_run())
         self.stop_button.on_click(lambda _event: self.stop_run())
@@ -572,7 +609,7 @@ class OptimisationView(pn.viewable.Viewer):
         self.running = True
         self.run_button.disabled, self.stop_button.disabled = True, False
         self.status_text.object = f"Running {optimizer.algorithm.upper()}…"
-        self._start_polling()
+        self._poller.start()
         return True
 
     def _reset_figures(self, problem) -> None:
@@ -602,25 +639,6 @@ class OptimisationView(pn.viewable.Viewer):
                 "success",
             )
 
-    # -- polling ------------------------------------------------------------------------
-    def _start_polling(self) -> None:
-        self._stop_polling()
-        self._poll = PeriodicCallback(
-            callback=self._poll_tick, period=POLL_PERIOD_MS, background=True
-        )
-        self._poll.start()
-
-    def _stop_polling(self) -> None:
-        poll, self._poll = self._poll, None
-        if poll is not None:
-            try:
-                poll.stop()
-            except Exception:  # the session may already be gone
-                pass
-
-    def _poll_tick(self) -> None:
-        on_page(self.flush)
-
     def flush(self) -> None:
         """Push what the run produced since the last flush into the page (one batch)."""
         run = self._run
@@ -633,6 +651,7 @@ class OptimisationView(pn.viewable.Viewer):
             if update.iterations.size:
                 self.convergence.stream(update, self._run_objective)
             if update.latest is not None:
+                self.latest_progress = update.latest
                 self.swarm.show(update.latest, self._run_objective)
                 self._show_progress(update.latest)
             if update.finished:
@@ -649,7 +668,7 @@ class OptimisationView(pn.viewable.Viewer):
         )
 
     def _finish(self, update: RunUpdate) -> None:
-        self._stop_polling()
+        self._poller.stop()
         self.running = False
         self.run_button.disabled, self.stop_button.disabled = False, True
         if update.error is not None:
@@ -660,7 +679,8 @@ class OptimisationView(pn.viewable.Viewer):
         self.state.result = result
         self.result_pane.object = result_markdown(result, self._run_problem)
         self.status_text.object = (
-            f"Finished after {result.iterations:,} iterations "
+            f"Finished after {result.iterations:,} iterations, {result.n_evaluations:,} "
+            f"evaluations, {result.elapsed:.1f} s "
             f"({STOP_REASONS.get(result.stop_reason, result.stop_reason)}): best "
             f"**{format_objective(result.fun, self._run_objective)}**."
         )
@@ -668,7 +688,7 @@ class OptimisationView(pn.viewable.Viewer):
     def _on_session_destroyed(self, _session_context) -> None:
         if self._run is not None:
             self._run.stop()
-        self._stop_polling()
+        self._poller.stop()
 
 
 def result_markdown(result, problem) -> str:

@@ -9,7 +9,6 @@ and the computation never touches a Bokeh model.
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -49,12 +48,16 @@ class _Pending:
     latest: Any = None
 
 
-def clone_settings(obj: param.Parameterized) -> param.Parameterized:
+def clone_settings(obj):
     """A new instance with the same parameter values (sub-objects cloned too, watchers not).
 
     A run works on a clone so that the page's widgets can change the settings during the run
     without changing the run; ``copy.deepcopy`` would also copy the widgets watching ``obj``.
+    Objects that are not ``param.Parameterized`` (e.g. a ``FunctionProblem``, immutable)
+    are returned as they are.
     """
+    if not isinstance(obj, param.Parameterized):
+        return obj
     values = {}
     for name, value in obj.param.values().items():
         if name == "name" or obj.param[name].readonly:
@@ -84,7 +87,6 @@ class BackgroundRun:
         self._result = None
         self._error: str | None = None
         self._thread = threading.Thread(target=self._work, name="optimisation-run", daemon=True)
-        self.started_at: float | None = None
 
     @classmethod
     def for_optimizer(cls, optimizer, problem) -> BackgroundRun:
@@ -94,7 +96,6 @@ class BackgroundRun:
 
     # -- control (any thread) -------------------------------------------------------------
     def start(self) -> None:
-        self.started_at = time.monotonic()
         self._thread.start()
 
     def stop(self) -> None:
@@ -163,3 +164,86 @@ class BackgroundRun:
             pending.best.append(progress.best_fun)
             pending.mean_feasible.append(np.nan if mean is None else mean)
             pending.latest = progress
+
+
+@dataclass(frozen=True)
+class SweepUpdate:
+    """What a sweep produced since the previous ``drain()``: finished runs and the count."""
+
+    runs: tuple
+    done: int
+    total: int
+    finished: bool = False
+    result: Any = None
+    error: str | None = None
+
+    @property
+    def empty(self) -> bool:
+        return not self.runs and not self.finished
+
+
+class BackgroundSweep:
+    """A ``model.sweep.Table1Sweep`` on a daemon thread, stoppable, polled by the page.
+
+    The sweep reports each finished (N_p, N_i, seed) run through its progress callback on
+    this thread; ``drain()`` hands the new ones to the page. ``stop()`` drops the runs not
+    yet started (runs already in a worker process finish first).
+    """
+
+    def __init__(self, sweep):
+        self._sweep = sweep
+        self._lock = threading.Lock()
+        self._new_runs: list = []
+        self._done = 0
+        self._total = 0
+        self._finished = False
+        self._reported_finish = False
+        self._result = None
+        self._error: str | None = None
+        self._thread = threading.Thread(target=self._work, name="table1-sweep", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._sweep.stop()
+
+    def join(self, timeout: float | None = None) -> bool:
+        if self._thread.ident is not None:
+            self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def drain(self) -> SweepUpdate:
+        with self._lock:
+            runs, self._new_runs = tuple(self._new_runs), []
+            finished = self._finished and not self._reported_finish
+            if finished:
+                self._reported_finish = True
+            return SweepUpdate(
+                runs=runs,
+                done=self._done,
+                total=self._total,
+                finished=finished,
+                result=self._result if finished else None,
+                error=self._error if finished else None,
+            )
+
+    def _progress(self, done: int, total: int, run) -> None:
+        with self._lock:
+            self._new_runs.append(run)
+            self._done, self._total = done, total
+
+    def _work(self) -> None:
+        result, error = None, None
+        try:
+            with self._lock:
+                self._total = len(self._sweep.tasks())
+            result = self._sweep.run(progress=self._progress)
+        except Exception as exc:  # shown to the user as a message, never as a traceback
+            error = f"{type(exc).__name__}: {exc}"
+        with self._lock:
+            self._result, self._error, self._finished = result, error, True

@@ -14,7 +14,7 @@ try:
 except ModuleNotFoundError:  # pragma: no cover - while the Table 1 tab does not exist
     Table1View = None
 
-pn.extension(sizing_mode="stretch_width")
+pn.extension("tabulator", sizing_mode="stretch_width")
 
 state = AppState()
 tabs = pn.Tabs(("Optimisation", OptimisationView(state=state)), dynamic=False)
