@@ -152,10 +152,11 @@ class DifferentialEvolution(Optimizer):
         upper = np.asarray(problem.upper, dtype=float)
         memo = _Memo(recorder, lower, upper)
         penalised = self.constraint_handling == "penalty"
+        penalty_factor = self.penalty_factor
 
         def objective(x: np.ndarray) -> np.ndarray:
             values, violations = memo.lookup(_as_rows(x))
-            return values + self.penalty_factor * violations if penalised else values
+            return values + penalty_factor * violations if penalised else values
 
         def violation(x: np.ndarray) -> np.ndarray:
             violations = memo.lookup(_as_rows(x))[1]

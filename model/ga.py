@@ -157,28 +157,34 @@ class GeneticAlgorithm(Optimizer):
                 f"n_elites ({self.n_elites}) must be below population_size ({self.population_size})"
             )
 
-    def _children(self, parents_a: np.ndarray, parents_b: np.ndarray, rng) -> np.ndarray:
+    def _children(
+        self, parents_a: np.ndarray, parents_b: np.ndarray, rng, settings: dict[str, Any]
+    ) -> np.ndarray:
         m, d = parents_a.shape
-        if self.crossover == "sbx":
-            child_a, child_b = sbx_crossover(parents_a, parents_b, self.eta_crossover, rng)
+        if settings["crossover"] == "sbx":
+            child_a, child_b = sbx_crossover(parents_a, parents_b, settings["eta_crossover"], rng)
         else:
-            child_a, child_b = blend_crossover(parents_a, parents_b, self.blend_alpha, rng)
-        crossed = (rng.random(m) < self.crossover_probability)[:, None]
+            child_a, child_b = blend_crossover(parents_a, parents_b, settings["blend_alpha"], rng)
+        crossed = (rng.random(m) < settings["crossover_probability"])[:, None]
         children = np.concatenate(
             [np.where(crossed, child_a, parents_a), np.where(crossed, child_b, parents_b)]
         )
-        probability = 1.0 / d if self.mutation_probability is None else self.mutation_probability
-        if self.mutation == "polynomial":
-            children = polynomial_mutation(children, probability, self.eta_mutation, rng)
+        probability = settings["mutation_probability"]
+        probability = 1.0 / d if probability is None else probability
+        if settings["mutation"] == "polynomial":
+            children = polynomial_mutation(children, probability, settings["eta_mutation"], rng)
         else:
-            children = gaussian_mutation(children, probability, self.mutation_sigma, rng)
-        return np.clip(children, 0.0, 1.0)
+            children = gaussian_mutation(children, probability, settings["mutation_sigma"], rng)
+        return np.maximum(np.minimum(children, 1.0), 0.0)
 
     def _search(self, problem: Any, rng: np.random.Generator, recorder: RunRecorder):
+        settings = self.param.values()  # read once: a run keeps the settings it started with
+        handling, penalty_factor = settings["constraint_handling"], settings["penalty_factor"]
+        n_elites, tournament_size = settings["n_elites"], settings["tournament_size"]
         lower = np.asarray(problem.lower, dtype=float)
         span = np.asarray(problem.upper, dtype=float) - lower
-        size, d = self.population_size, lower.shape[0]
-        n_children = size - self.n_elites
+        size, d = settings["population_size"], lower.shape[0]
+        n_children = size - n_elites
         n_pairs = (n_children + 1) // 2
 
         def to_si(u: np.ndarray) -> np.ndarray:
@@ -188,24 +194,22 @@ class GeneticAlgorithm(Optimizer):
         X = to_si(population)
         evaluation = recorder.evaluate(X)
         recorder.start(X, evaluation)
-        objective, violation = np.array(evaluation.objective), np.array(evaluation.violation)
-        for _generation in range(self.n_generations):
-            primary, secondary = ranking_keys(
-                Evaluation.from_values(objective, violation),
-                self.constraint_handling,
-                self.penalty_factor,
-            )
+        for _generation in range(settings["n_generations"]):
+            primary, secondary = ranking_keys(evaluation, handling, penalty_factor)
             order = np.lexsort((secondary, primary))
             rank = np.empty(size, dtype=int)
             rank[order] = np.arange(size)
-            contenders = rng.integers(0, size, (2 * n_pairs, self.tournament_size))
+            contenders = rng.integers(0, size, (2 * n_pairs, tournament_size))
             winners = contenders[np.arange(2 * n_pairs), np.argmin(rank[contenders], axis=1)]
             parents = population[winners]
-            children = self._children(parents[:n_pairs], parents[n_pairs:], rng)[:n_children]
+            children = self._children(parents[:n_pairs], parents[n_pairs:], rng, settings)
+            children = children[:n_children]
             child_evaluation = recorder.evaluate(to_si(children))
-            elites = order[: self.n_elites]
+            elites = order[:n_elites]
             population = np.concatenate([population[elites], children])
-            objective = np.concatenate([objective[elites], child_evaluation.objective])
-            violation = np.concatenate([violation[elites], child_evaluation.violation])
-            recorder.end_iteration(to_si(population), Evaluation.from_values(objective, violation))
+            evaluation = Evaluation.from_values(
+                np.concatenate([evaluation.objective[elites], child_evaluation.objective]),
+                np.concatenate([evaluation.violation[elites], child_evaluation.violation]),
+            )
+            recorder.end_iteration(to_si(population), evaluation)
             yield

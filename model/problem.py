@@ -27,6 +27,8 @@ __all__ = [
     "FunctionProblem",
     "SuspensionProblem",
     "check_bounds",
+    "BumpValues",
+    "RandomRoadGrid",
     "random_road_rms",
     "unsprung_natural_frequency",
 ]
@@ -60,7 +62,7 @@ class Evaluation:
                 "Evaluation arrays must have one value per design: got shapes "
                 f"{objective.shape}, {violation.shape}, {feasible.shape}"
             )
-        if np.any(violation < 0) or np.any(np.isnan(violation)):
+        if not (violation >= 0.0).all():  # also catches NaN
             raise ValueError("constraint violations must be >= 0 (0 = feasible), not NaN")
         if np.any(feasible & (violation > 0)):
             raise ValueError("a design with a positive violation cannot be feasible")
@@ -187,6 +189,10 @@ class FunctionProblem:
     def is_feasible(self, X: np.ndarray) -> np.ndarray:
         return self.violation(X) <= 0.0
 
+    def batch_evaluator(self) -> Callable[[np.ndarray], Evaluation]:
+        """The function a run evaluates batches with."""
+        return self.evaluate
+
     def describe(self) -> dict:
         """JSON-ready description, recorded in a result's settings."""
         return {
@@ -228,33 +234,63 @@ def unsprung_natural_frequency(ks: np.ndarray, kt: np.ndarray, mw: float) -> np.
     return np.sqrt((np.asarray(ks) + np.asarray(kt)) / mw) / (2.0 * math.pi)
 
 
+class RandomRoadGrid:
+    """The frequency grid of ``QuarterCar.road_response``, precomputed for batch RMS values.
+
+    ``n_freq`` log-spaced frequencies over [f_min, f_max] (Hz); RMS = sqrt of the integral of
+    |H(j 2 pi f)|^2 S(f) by Simpson's rule in ln f, as ``road_response`` does.
+    """
+
+    def __init__(self, road: RandomRoad, n_freq: int = 2000) -> None:
+        f_min, f_max = road.check_band()
+        self.f = np.geomspace(f_min, f_max, int(n_freq))
+        self.log_f = np.log(self.f)
+        self.weight = road.psd(self.f) * self.f  # d(ln f) = df / f
+        self.s = 2j * math.pi * self.f
+
+    def rms(self, designs: np.ndarray, mb: float, mw: float) -> dict[str, np.ndarray]:
+        """(N,) RMS body acceleration "ba" (m/s^2) and dynamic tyre load "dtl" (N)."""
+        kt, ks, cs = (designs[:, i : i + 1] for i in range(3))
+        s = self.s
+        s2 = s * s
+        p = cs * s + ks
+        m_b = mb * s2 + p
+        delta = (mw * s2 + p + kt) * m_b - p * p
+        body_acc = s2 * kt * p / delta
+        dtl = -kt * s2 * (mw * m_b + mb * p) / delta
+
+        def rms(h: np.ndarray) -> np.ndarray:
+            power = (h.real**2 + h.imag**2) * self.weight
+            return np.sqrt(simpson(power, x=self.log_f, axis=-1))
+
+        return {"ba": rms(body_acc), "dtl": rms(dtl)}
+
+
 def random_road_rms(
     designs: np.ndarray, road: RandomRoad, mb: float, mw: float, n_freq: int = 2000
 ) -> dict[str, np.ndarray]:
     """(N,) RMS body acceleration (m/s^2) and dynamic tyre load (N) on ``road``, per design.
 
-    Vectorised form of ``QuarterCar.road_response``: the same ``n_freq`` log-spaced
-    frequencies over [f_min, f_max], PSD = |H(j 2 pi f)|^2 S(f), RMS = sqrt of the integral
-    by Simpson's rule in ln f. ``designs`` rows are [kt, ks, cs].
+    Vectorised form of ``QuarterCar.road_response`` (see :class:`RandomRoadGrid`);
+    ``designs`` rows are [kt, ks, cs].
     """
-    f_min, f_max = road.check_band()
-    f = np.geomspace(f_min, f_max, int(n_freq))
-    kt, ks, cs = (designs[:, i : i + 1] for i in range(3))
-    s = 2j * math.pi * f
-    s2 = s * s
-    p = cs * s + ks
-    m_b = mb * s2 + p
-    delta = (mw * s2 + p + kt) * m_b - p * p
-    body_acc = s2 * kt * p / delta
-    dtl = -kt * s2 * (mw * m_b + mb * p) / delta
-    weight = road.psd(f) * f  # d(ln f) = df / f
-    log_f = np.log(f)
+    return RandomRoadGrid(road, n_freq).rms(as_design_batch(designs, 3), mb, mw)
 
-    def rms(h: np.ndarray) -> np.ndarray:
-        power = (h.real**2 + h.imag**2) * weight
-        return np.sqrt(simpson(power, x=log_f, axis=-1))
 
-    return {"ba": rms(body_acc), "dtl": rms(dtl)}
+@dataclass(frozen=True)
+class BumpValues:
+    """A plain snapshot of a Bump's parameters (m, m, m/s, s) for the compiled objective."""
+
+    half_height: float
+    length: float
+    speed: float
+    start: float
+
+    @classmethod
+    def of(cls, bump: Bump) -> BumpValues:
+        return cls(
+            float(bump.half_height), float(bump.length), float(bump.speed), float(bump.start)
+        )
 
 
 class SuspensionProblem(param.Parameterized):
@@ -412,19 +448,43 @@ class SuspensionProblem(param.Parameterized):
         low, high = self.frequency_range()
         return low <= self.f_hi and high >= self.f_lo
 
+    def batch_evaluator(self) -> Callable[[np.ndarray], Evaluation]:
+        """``evaluate`` with the current settings validated and frozen (what a run uses).
+
+        Reading param values costs microseconds each; a run evaluates thousands of batches,
+        so it takes this snapshot once. Changing the problem later does not affect it.
+        """
+        self.validate()
+        mb, mw, f_lo, f_hi = float(self.mb), float(self.mw), float(self.f_lo), float(self.f_hi)
+        objective = self.objective
+        if objective == "max_dtl_bump":
+            bump = BumpValues.of(self.bump)
+
+            def objective_values(X: np.ndarray) -> np.ndarray:
+                return max_abs_dtl(X, bump, mb=mb, mw=mw)
+
+        else:
+            grid = RandomRoadGrid(self.road, self.n_freq)
+            key = "dtl" if objective == "rms_dtl_random" else "ba"
+
+            def objective_values(X: np.ndarray) -> np.ndarray:
+                return grid.rms(X, mb, mw)[key]
+
+        def evaluate(X: np.ndarray) -> Evaluation:
+            X = as_design_batch(X, 3)
+            frequency = unsprung_natural_frequency(X[:, 1], X[:, 0], mw)
+            violation = np.maximum(f_lo - frequency, 0.0) + np.maximum(frequency - f_hi, 0.0)
+            return Evaluation.from_values(objective_values(X), violation)
+
+        return evaluate
+
     def objective_values(self, X: np.ndarray) -> np.ndarray:
         """(N,) objective of each design (N, or m/s^2 for 'rms_ba_random')."""
-        X = as_design_batch(X, 3)
-        if self.objective == "max_dtl_bump":
-            return max_abs_dtl(X, self.bump, mb=self.mb, mw=self.mw)
-        rms = random_road_rms(X, self.road, self.mb, self.mw, self.n_freq)
-        return rms["dtl"] if self.objective == "rms_dtl_random" else rms["ba"]
+        return self.evaluate(X).objective
 
     def evaluate(self, X: np.ndarray) -> Evaluation:
         """Objective values and constraint violations of a batch ``X`` (N, 3) of [kt, ks, cs]."""
-        self.validate()
-        X = as_design_batch(X, 3)
-        return Evaluation.from_values(self.objective_values(X), self.violation(X))
+        return self.batch_evaluator()(X)
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description, recorded in a result's settings."""

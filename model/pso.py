@@ -57,8 +57,9 @@ def velocity_position_update(
         + c1 * r1 * (personal_best - positions)
         + c2 * r2 * (global_best - positions)
     )
-    if velocity_clamp is not None:
-        np.clip(velocities, -velocity_clamp, velocity_clamp, out=velocities)
+    if velocity_clamp is not None:  # np.minimum/maximum: np.clip's overhead is ~10x
+        np.minimum(velocities, velocity_clamp, out=velocities)
+        np.maximum(velocities, -velocity_clamp, out=velocities)
     return positions + velocities, velocities
 
 
@@ -75,7 +76,7 @@ def apply_boundary(
     if not outside.any():
         return positions, velocities
     if mode == "clip":
-        positions = np.clip(positions, 0.0, 1.0)
+        positions = np.maximum(np.minimum(positions, 1.0), 0.0)
         velocities = np.where(outside, 0.0, velocities)
     elif mode == "reflect":
         folded = np.mod(positions, 2.0)
@@ -161,16 +162,24 @@ class ParticleSwarm(Optimizer):
         return self.n_iterations
 
     def _search(self, problem: Any, rng: np.random.Generator, recorder: RunRecorder):
+        # Settings are read once: a run keeps the settings it started with.
+        settings = self.param.values()
+        n_iterations, v_max = settings["n_iterations"], settings["velocity_clamp"]
+        c1, c2, boundary = settings["c1"], settings["c2"], settings["boundary"]
+        handling, penalty_factor = settings["constraint_handling"], settings["penalty_factor"]
+        weights = [
+            inertia_weight(
+                j, n_iterations, settings["inertia"], settings["W"],
+                settings["W_start"], settings["W_end"],
+            )
+            for j in range(1, n_iterations + 1)
+        ]  # fmt: skip
         lower = np.asarray(problem.lower, dtype=float)
         span = np.asarray(problem.upper, dtype=float) - lower
-        n, d = self.n_particles, lower.shape[0]
-        v_max = self.velocity_clamp
+        n, d = settings["n_particles"], lower.shape[0]
 
         def to_si(u: np.ndarray) -> np.ndarray:
             return lower + u * span
-
-        def keys(evaluation):
-            return ranking_keys(evaluation, self.constraint_handling, self.penalty_factor)
 
         positions = rng.random((n, d))
         velocities = rng.uniform(-v_max, v_max, (n, d))
@@ -178,19 +187,20 @@ class ParticleSwarm(Optimizer):
         evaluation = recorder.evaluate(X)
         recorder.start(X, evaluation)
         pbest = positions.copy()
-        pbest_primary, pbest_secondary = (np.array(key) for key in keys(evaluation))
+        pbest_primary, pbest_secondary = (
+            np.array(key) for key in ranking_keys(evaluation, handling, penalty_factor)
+        )
         g = best_index(pbest_primary, pbest_secondary)
-        for j in range(1, self.n_iterations + 1):
-            W = inertia_weight(j, self.n_iterations, self.inertia, self.W, self.W_start, self.W_end)
+        for W in weights:
             r1 = rng.random((n, d))
             r2 = rng.random((n, d))
             positions, velocities = velocity_position_update(
-                positions, velocities, pbest, pbest[g], r1, r2, W, self.c1, self.c2, v_max
+                positions, velocities, pbest, pbest[g], r1, r2, W, c1, c2, v_max
             )
-            positions, velocities = apply_boundary(positions, velocities, self.boundary, rng)
+            positions, velocities = apply_boundary(positions, velocities, boundary, rng)
             X = to_si(positions)
             evaluation = recorder.evaluate(X)
-            primary, secondary = keys(evaluation)
+            primary, secondary = ranking_keys(evaluation, handling, penalty_factor)
             improved = is_better(primary, secondary, pbest_primary, pbest_secondary)
             pbest[improved] = positions[improved]
             pbest_primary[improved] = primary[improved]

@@ -303,6 +303,8 @@ class RunRecorder:
             "snapshots": [],
         }
         self.progress: Progress | None = None
+        batch_evaluator = getattr(problem, "batch_evaluator", None)
+        self._evaluate = batch_evaluator() if callable(batch_evaluator) else problem.evaluate
         self._started = time.perf_counter()
         self._reference = (math.inf, math.inf)
         self._last_improvement = 0
@@ -317,7 +319,7 @@ class RunRecorder:
     def evaluate(self, X: np.ndarray) -> Evaluation:
         """Evaluate a batch (counted), with NaN objectives read as +inf; update the best."""
         X = as_design_batch(X, len(self.names))
-        evaluation = self.problem.evaluate(X)
+        evaluation = self._evaluate(X)
         if len(evaluation) != X.shape[0]:
             raise ValueError(
                 f"the problem returned {len(evaluation)} values for {X.shape[0]} designs"

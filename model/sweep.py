@@ -69,7 +69,10 @@ PAPER_TABLE1_HALF_HEIGHT = 0.05
 
 @dataclass(frozen=True)
 class SweepRun:
-    """One (N_p, N_i, seed) run: best max |DTL| ``fun`` (N), its design (SI) and cost."""
+    """One (N_p, N_i, seed) run: best max |DTL| ``fun`` (N), its design (SI) and cost.
+
+    ``elapsed`` is the run's wall time and ``cpu_time`` the CPU time of its process, in s.
+    """
 
     n_particles: int
     n_iterations: int
@@ -81,6 +84,7 @@ class SweepRun:
     x: dict[str, float]
     n_evaluations: int
     elapsed: float
+    cpu_time: float = math.nan
 
 
 def cell_seed(base_seed: int, n_particles: int, n_iterations: int, replicate: int) -> int:
@@ -101,7 +105,9 @@ def run_cell(task: dict[str, Any]) -> SweepRun:
         history_stride=max(task["n_iterations"], 1),
         **task["swarm_settings"],
     )
+    cpu_started = time.process_time()
     result = swarm.optimize(problem)
+    cpu_time = time.process_time() - cpu_started
     return SweepRun(
         n_particles=task["n_particles"],
         n_iterations=task["n_iterations"],
@@ -113,14 +119,17 @@ def run_cell(task: dict[str, Any]) -> SweepRun:
         x=result.x,
         n_evaluations=result.n_evaluations,
         elapsed=result.elapsed,
+        cpu_time=cpu_time,
     )
 
 
-def _single_threaded_worker() -> None:
-    """Parallelism is across processes: keep each worker's numba to one thread."""
+def _start_worker() -> None:
+    """Keep each worker's numba to one thread (parallelism is across processes) and load
+    the compiled objective before the first task, so its start-up is not in a run's time."""
     import numba
 
     numba.set_num_threads(1)
+    SuspensionProblem().evaluate([[1.997216e6, 1.23807e5, 2.1053e4]])
 
 
 def _format_kn(value: float, width: int = 6) -> str:
@@ -389,7 +398,7 @@ class Table1Sweep(param.Parameterized):
         with concurrent.futures.ProcessPoolExecutor(
             max_workers=min(self.workers, len(tasks)),
             mp_context=context,
-            initializer=_single_threaded_worker,
+            initializer=_start_worker,
         ) as pool:
             pending = {pool.submit(run_cell, task) for task in tasks}
             try:
