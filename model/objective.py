@@ -16,8 +16,8 @@ Method (no ODE integration, no time-stepping error):
       mb mw s^4 + cs (mb + mw) s^3 + (ks (mb + mw) + kt mb) s^2 + cs kt s + ks kt = 0.
 
   It is factored into two real quadratics by Bairstow's iteration started from the undamped
-  modes (LAPACK eigenvalues of the companion matrix if that ever fails), so complex pairs,
-  real roots and ``cs = 0`` are handled alike.
+  modes (restarted from Aberth-Ehrlich roots if that ever fails), so complex pairs, real
+  roots and ``cs = 0`` are handled alike.
 * The road-to-DTL transfer function is G(s) = kt^2 (mb s^2 + cs s + ks) / P(s) - kt with
   G(0) = 0. With tau = t - t0, residues r_i at the poles lambda_i and unit amplitude,
 
@@ -46,20 +46,30 @@ Method (no ODE integration, no time-stepping error):
   propagated with its matrix exponential (scaling and squaring), the bound after the bump is
   the mechanical energy (|DTL| <= sqrt(2 kt E), E non-increasing for cs >= 0), and peaks are
   refined by Newton iteration with the exact state at the trial time.
+* Batches of ``PARALLEL_MIN_DESIGNS`` rows or more are split over ``numba.get_num_threads()``
+  threads running the ``nogil`` kernel; smaller ones run on the calling thread. (A numba
+  ``parallel=True``/prange loop was measured as well: same throughput on large batches, but 12 s
+  more compilation, an OpenMP barrier that collapses small batches on a loaded machine, and a
+  threading layer that is not fork-safe.) Every kernel is compiled with ``cache=True`` (the
+  cache lands in ``model/__pycache__``) and ``nogil=True``. Each row is computed the same way on
+  either path, so a row's result does not depend on the batch it is in.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 __all__ = [
     "FREE_RESPONSE_CAP",
     "SAMPLES_PER_PERIOD",
     "PEAK_CANDIDATES",
+    "PARALLEL_MIN_DESIGNS",
     "ObjectiveDetails",
     "max_abs_dtl",
     "max_abs_dtl_details",
@@ -74,12 +84,17 @@ SAMPLES_PER_PERIOD = 24
 PEAK_CANDIDATES = 16
 """Largest sampled local maxima of |DTL| kept for refinement."""
 
+PARALLEL_MIN_DESIGNS = 1024
+"""Batches at least this large are split over ``numba.get_num_threads()`` Python threads (the
+compiled kernel releases the GIL); smaller ones (a swarm's 70 particles) run on the calling
+thread, where starting threads would cost more than it saves."""
+
 _POLE_SEPARATION_TOL = 1e-3  # relative pole distance below which the modal sum is not used
 _METHOD_AUTO = 0
 _METHOD_STATE_SPACE = 1
 FLAG_CAPPED = 1
 FLAG_STATE_SPACE = 2
-FLAG_EIGVALS_ROOTS = 4
+FLAG_ROOTS_FAILED = 4
 
 
 # ----------------------------------------------------------------------------- poles
@@ -101,9 +116,9 @@ def _bairstow_quartic(c3, c2, c1, c0, u, v):
     """Factor s^4 + c3 s^3 + c2 s^2 + c1 s + c0 = (s^2 + u s + v)(s^2 + e s + f).
 
     Newton iteration on the remainder (R s + S) of the division by s^2 + u s + v.
-    Returns (u, v, e, f, converged).
+    Returns (u, v, e, f, converged); the caller checks the roots' backward error.
     """
-    scale = abs(c3) + abs(c2) + abs(c1) + abs(c0) + 1.0
+    converged = False
     for _ in range(100):
         e = c3 - u
         f = c2 - u * e - v
@@ -115,26 +130,47 @@ def _bairstow_quartic(c3, c2, c1, c0, u, v):
         ds_dv = v - f
         det = dr_du * ds_dv - dr_dv * ds_du
         if det == 0.0 or not math.isfinite(det):
-            return u, v, c3 - u, c2 - u * (c3 - u) - v, False
+            break
         du = (-r * ds_dv + s * dr_dv) / det
         dv = (-s * dr_du + r * ds_du) / det
         u += du
         v += dv
-        if abs(du) <= 1e-15 * (abs(u) + math.sqrt(abs(v))) and abs(dv) <= 1e-15 * abs(v):
+        if abs(du) <= 1e-13 * (abs(u) + math.sqrt(abs(v))) and abs(dv) <= 1e-13 * abs(v):
+            converged = True
             break
     e = c3 - u
     f = c2 - u * e - v
-    r = c1 - u * f - v * e
-    s = c0 - v * f
-    ok = (
-        math.isfinite(u)
-        and math.isfinite(v)
-        and abs(r) <= 1e-10 * scale
-        and abs(s) <= 1e-10 * scale
-        and v > 0.0
-        and f > 0.0
-    )
+    ok = converged and math.isfinite(u) and math.isfinite(v) and v > 0.0 and f > 0.0
     return u, v, e, f, ok
+
+
+@njit(cache=True, nogil=True)
+def _polish_root(c3, c2, c1, c0, roots, k):
+    """Two Newton steps on the full quartic (factors of very spread roots lose digits)."""
+    z = roots[k]
+    for _ in range(2):
+        p = (((z + c3) * z + c2) * z + c1) * z + c0
+        dp = ((4.0 * z + 3.0 * c3) * z + 2.0 * c2) * z + c1
+        if dp == 0:
+            return
+        step = p / dp
+        if not abs(step) <= 1e-6 * abs(z):
+            return  # not a small correction: leave the root to the accuracy check
+        z = z - step
+    roots[k] = z
+
+
+@njit(cache=True, nogil=True)
+def _roots_are_accurate(c3, c2, c1, c0, roots):
+    """Backward error |p(z)| / sum_k |c_k| |z|^k of every root below 1e-10."""
+    for k in range(4):
+        z = roots[k]
+        p = (((z + c3) * z + c2) * z + c1) * z + c0
+        r = abs(z)
+        size = (((r + abs(c3)) * r + abs(c2)) * r + abs(c1)) * r + abs(c0)
+        if not abs(p) <= 1e-10 * size:
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -153,39 +189,93 @@ def _quadratic_roots(u, v, roots, k):
 
 
 @njit(cache=True, nogil=True)
+def _root_bound(c3, c2, c1, c0):
+    """Fujiwara's bound on |root| of the monic quartic (rad/s)."""
+    return 2.0 * max(abs(c3), math.sqrt(abs(c2)), abs(c1) ** (1.0 / 3.0), (0.5 * abs(c0)) ** 0.25)
+
+
+@njit(cache=True, nogil=True)
+def _aberth_quartic(c3, c2, c1, c0, roots):
+    """All 4 roots by the Aberth-Ehrlich iteration (start for Bairstow when that fails)."""
+    radius = 0.5 * _root_bound(c3, c2, c1, c0)
+    for k in range(4):
+        angle = 0.4 + 0.5 * math.pi * k
+        roots[k] = radius * complex(math.cos(angle), math.sin(angle))
+    for _ in range(500):
+        largest = 0.0
+        for k in range(4):
+            z = roots[k]
+            p = (((z + c3) * z + c2) * z + c1) * z + c0
+            dp = ((4.0 * z + 3.0 * c3) * z + 2.0 * c2) * z + c1
+            if p == 0:
+                continue
+            ratio = p / dp
+            repulsion = 0j
+            for j in range(4):
+                if j != k:
+                    repulsion += 1.0 / (z - roots[j])
+            step = ratio / (1.0 - ratio * repulsion)
+            roots[k] = z - step
+            largest = max(largest, abs(step) / (abs(z) + 1e-300))
+        if largest < 1e-15:
+            break
+
+
+@njit(cache=True, nogil=True)
+def _factor_from_roots(roots):
+    """(u, v) of a real quadratic factor s^2 + u s + v built from the largest root."""
+    k = 0
+    for i in range(1, 4):
+        if abs(roots[i]) > abs(roots[k]):
+            k = i
+    z = roots[k]
+    if abs(z.imag) > 1e-6 * abs(z):
+        return -2.0 * z.real, abs(z) ** 2
+    partner = -1
+    for i in range(4):  # pair a real root with the nearest other (nearly) real root
+        if i != k and abs(roots[i].imag) <= 1e-6 * abs(roots[i]):
+            if partner < 0 or abs(roots[i] - z) < abs(roots[partner] - z):
+                partner = i
+    if partner < 0:
+        return -2.0 * z.real, z.real**2
+    return -(z.real + roots[partner].real), z.real * roots[partner].real
+
+
+@njit(cache=True, nogil=True)
 def _poles(kt, ks, cs, mb, mw, roots):
-    """The 4 poles (rad/s) into ``roots``; returns a flag word (FLAG_EIGVALS_ROOTS on fallback)."""
+    """The 4 poles (rad/s) into ``roots``; returns 0, or FLAG_ROOTS_FAILED.
+
+    On failure ``roots`` holds four copies of i times the root bound, so the grid step chosen
+    from them is still fine enough for the state-space path.
+    """
     c3, c2, c1, c0 = _characteristic_coefficients(kt, ks, cs, mb, mw)
     # undamped modes: x^2 + c2 x + c0 = 0 with x = s^2
     disc = math.sqrt(max(c2 * c2 - 4.0 * c0, 0.0))
     omega_hi2 = 0.5 * (c2 + disc)
     omega_lo2 = c0 / omega_hi2
-    u, v, e, f, ok = _bairstow_quartic(c3, c2, c1, c0, cs / mw, omega_hi2)
-    if not ok:
-        u, v, e, f, ok = _bairstow_quartic(c3, c2, c1, c0, cs / mb, omega_lo2)
-    if ok:
-        _quadratic_roots(u, v, roots, 0)
-        _quadratic_roots(e, f, roots, 2)
-        return 0
-    companion = np.zeros((4, 4), dtype=np.complex128)
-    companion[0, 0] = -c3
-    companion[0, 1] = -c2
-    companion[0, 2] = -c1
-    companion[0, 3] = -c0
-    companion[1, 0] = 1.0
-    companion[2, 1] = 1.0
-    companion[3, 2] = 1.0
-    eig = np.linalg.eigvals(companion)
-    for i in range(4):
-        lam = eig[i]
-        for _ in range(3):  # Newton polish on the monic polynomial
-            p = (((lam + c3) * lam + c2) * lam + c1) * lam + c0
-            dp = ((4.0 * lam + 3.0 * c3) * lam + 2.0 * c2) * lam + c1
-            if dp == 0:
-                break
-            lam = lam - p / dp
-        roots[i] = lam
-    return FLAG_EIGVALS_ROOTS
+    for attempt in range(3):
+        if attempt == 0:
+            u0, v0 = cs / mw, omega_hi2  # wheel-hop mode
+        elif attempt == 1:
+            u0, v0 = cs / mb, omega_lo2  # body mode
+        else:
+            _aberth_quartic(c3, c2, c1, c0, roots)
+            u0, v0 = _factor_from_roots(roots)
+        u, v, e, f, ok = _bairstow_quartic(c3, c2, c1, c0, u0, v0)
+        if ok:
+            for k, pair in ((0, _quadratic_roots(u, v, roots, 0)),
+                            (2, _quadratic_roots(e, f, roots, 2))):
+                _polish_root(c3, c2, c1, c0, roots, k)
+                if pair:
+                    roots[k + 1] = roots[k].conjugate()
+                else:
+                    _polish_root(c3, c2, c1, c0, roots, k + 1)
+            if _roots_are_accurate(c3, c2, c1, c0, roots):
+                return 0
+    bound = _root_bound(c3, c2, c1, c0)
+    for k in range(4):
+        roots[k] = complex(0.0, bound)
+    return FLAG_ROOTS_FAILED
 
 
 @njit(cache=True, nogil=True)
@@ -338,22 +428,13 @@ def _golden_max(lo, hi, sign, duration, lam, coef_bump, coef_free, n_free):
 
 
 @njit(cache=True, nogil=True)
-def _push_candidate(cand_val, cand_tau, cand_sign, count, value, tau, sign):
-    """Keep the PEAK_CANDIDATES largest sampled peaks; returns the new count."""
-    if count < cand_val.shape[0]:
-        cand_val[count] = value
-        cand_tau[count] = tau
-        cand_sign[count] = sign
-        return count + 1
+def _weakest_candidate(cand_val, count):
+    """Index of the smallest kept sampled peak."""
     k_min = 0
     for k in range(1, count):
         if cand_val[k] < cand_val[k_min]:
             k_min = k
-    if value > cand_val[k_min]:
-        cand_val[k_min] = value
-        cand_tau[k_min] = tau
-        cand_sign[k_min] = sign
-    return count
+    return k_min
 
 
 @njit(cache=True, nogil=True)
@@ -372,91 +453,118 @@ def _refine_margin(omega_ref, dt):
 
 @njit(cache=True, nogil=True)
 def _modal_max(omega, duration, lam, coef_bump, coef_free, n_free):
-    """Exact max |DTL| (unit amplitude) from the modal terms; returns (value, tau, flags)."""
+    """Exact max |DTL| (unit amplitude) from the modal terms; returns (value, tau, flags).
+
+    Sampled local maxima of |DTL| are kept in a buffer of PEAK_CANDIDATES; one that has to
+    leave the buffer is refined at once if it is within the margin of the best sample, so
+    every peak that could be the maximum is refined.
+    """
     omega_ref = omega
     for k in range(n_free):
-        omega_ref = max(omega_ref, abs(lam[k]) if lam[k].imag != 0.0 else 0.0)
+        if lam[k].imag != 0.0:
+            omega_ref = max(omega_ref, abs(lam[k]))
     dt, n_bump = _grid_step(omega_ref, duration)
-    n_bump_terms = n_free + 1
-    phasor = np.empty(n_bump_terms, dtype=np.complex128)
-    step = np.empty(n_bump_terms, dtype=np.complex128)
-    for k in range(n_bump_terms):
+    margin = _refine_margin(omega_ref, dt)
+    n_terms = n_free + 1  # the last term is the forced cosine, zero after the bump
+    phasor = np.empty(n_terms, dtype=np.complex128)
+    step = np.empty(n_terms, dtype=np.complex128)
+    for k in range(n_terms):
         phasor[k] = coef_bump[k]
         step[k] = np.exp(lam[k] * dt)
     cand_val = np.empty(PEAK_CANDIDATES)
     cand_tau = np.empty(PEAK_CANDIDATES)
     cand_sign = np.empty(PEAK_CANDIDATES)
     count = 0
-    best = 0.0
-    tau_best = 0.0
+    best = 0.0  # largest sample
+    result = 0.0  # largest refined (or sampled) peak
+    tau_result = 0.0
     y_prev2 = 0.0  # |DTL| two samples back
     y_prev = 0.0  # |DTL| one sample back (tau = 0: at rest)
     s_prev = 1.0
-    flags = 0
-    for j in range(1, n_bump + 1):
-        y = 0.0
-        for k in range(n_bump_terms):
-            phasor[k] *= step[k]
-            y += phasor[k].real
-        ay = abs(y)
-        if y_prev > y_prev2 and y_prev >= ay:
-            count = _push_candidate(cand_val, cand_tau, cand_sign, count, y_prev,
-                                    (j - 1) * dt, s_prev)
-        if ay > best:
-            best = ay
-            tau_best = j * dt
-        y_prev2 = y_prev
-        y_prev = ay
-        s_prev = 1.0 if y >= 0.0 else -1.0
-    # free response from the bump end; phasors restart at tau' = 0 (sample j = n_bump again)
-    for k in range(n_free):
-        phasor[k] = coef_free[k]
     n_cap = int(math.ceil(FREE_RESPONSE_CAP / dt))
     stop_after = -1
-    j = n_bump
-    for i in range(1, n_cap + 1):
-        j = n_bump + i
+    for j in range(1, n_bump + n_cap + 1):
         y = 0.0
-        for k in range(n_free):
+        for k in range(n_terms):
             phasor[k] *= step[k]
             y += phasor[k].real
+        if j == n_bump:  # the free response restarts from the exact bump-end amplitudes
+            for k in range(n_free):
+                phasor[k] = coef_free[k]
+            phasor[n_free] = 0.0
         ay = abs(y)
-        if y_prev > y_prev2 and y_prev >= ay:
-            count = _push_candidate(cand_val, cand_tau, cand_sign, count, y_prev,
-                                    (j - 1) * dt, s_prev)
         if ay > best:
             best = ay
-            tau_best = j * dt
+            if ay > result:
+                result = ay
+                tau_result = j * dt
+        if y_prev > y_prev2 and y_prev >= ay:  # sampled peak at j - 1
+            drop_val, drop_tau, drop_sign = y_prev, (j - 1) * dt, s_prev
+            if count < PEAK_CANDIDATES:
+                cand_val[count], cand_tau[count], cand_sign[count] = drop_val, drop_tau, drop_sign
+                count += 1
+                drop_val = -1.0
+            else:
+                k = _weakest_candidate(cand_val, count)
+                if drop_val > cand_val[k]:
+                    old_val, old_tau, old_sign = cand_val[k], cand_tau[k], cand_sign[k]
+                    cand_val[k], cand_tau[k], cand_sign[k] = drop_val, drop_tau, drop_sign
+                    drop_val, drop_tau, drop_sign = old_val, old_tau, old_sign
+            if drop_val >= best * (1.0 - margin):
+                value, tau_r = _modal_refine(max(drop_tau - dt, 0.0), drop_tau, drop_tau + dt,
+                                             drop_sign, duration, lam, coef_bump, coef_free,
+                                             n_free)
+                if value > result:
+                    result = value
+                    tau_result = tau_r
         y_prev2 = y_prev
         y_prev = ay
         s_prev = 1.0 if y >= 0.0 else -1.0
-        if i == stop_after:
+        if j == stop_after:
             break
-        if stop_after < 0 and (i & 7) == 0:
-            bound = 0.0
+        if j > n_bump and stop_after < 0 and (j & 7) == 0:
+            bound = 0.0  # sum_k |gamma_k| exp(Re(lambda_k) tau'), non-increasing from now on
             for k in range(n_free):
                 bound += abs(phasor[k])
             if bound < best:
-                stop_after = i + 1  # one more sample completes the last peak test
-    if stop_after < 0:
-        flags |= FLAG_CAPPED
-    margin = _refine_margin(omega_ref, dt)
-    result = best
+                stop_after = j + 1  # one more sample completes the last peak test
     for c in range(count):
         if cand_val[c] >= best * (1.0 - margin):
             tau_c = cand_tau[c]
             value, tau_r = _modal_refine(max(tau_c - dt, 0.0), tau_c, tau_c + dt, cand_sign[c],
                                          duration, lam, coef_bump, coef_free, n_free)
-            if value < cand_val[c]:
-                value = cand_val[c]
-                tau_r = tau_c
             if value > result:
                 result = value
-                tau_best = tau_r
-    return result, tau_best, flags
+                tau_result = tau_r
+    return result, tau_result, 0 if stop_after > 0 else FLAG_CAPPED
 
 
 # ----------------------------------------------------------------------------- state-space path
+
+
+@njit(cache=True, nogil=True)
+def _matmul(a, b):
+    """a @ b for small dense matrices (plain loops: no BLAS binding to compile)."""
+    n, m, p = a.shape[0], a.shape[1], b.shape[1]
+    out = np.zeros((n, p))
+    for i in range(n):
+        for k in range(m):
+            aik = a[i, k]
+            if aik != 0.0:
+                for j in range(p):
+                    out[i, j] += aik * b[k, j]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _matvec(a, x, out):
+    """out = a @ x for a small dense matrix (out must not alias x)."""
+    for i in range(a.shape[0]):
+        acc = 0.0
+        for j in range(a.shape[1]):
+            acc += a[i, j] * x[j]
+        out[i] = acc
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -476,10 +584,10 @@ def _expm(m):
     result = np.eye(n)
     term = np.eye(n)
     for k in range(1, 20):
-        term = term @ scaled / k
+        term = _matmul(term, scaled) / k
         result = result + term
     for _ in range(squarings):
-        result = result @ result
+        result = _matmul(result, result)
     return result
 
 
@@ -512,23 +620,30 @@ def _state_dtl(kt, x):
 
 @njit(cache=True, nogil=True)
 def _state_propagate(gen, x, tau_from, tau_to, duration):
-    """Exact state at tau_to from the state x at tau_from (input switched off at the bump end)."""
+    """Exact state at tau_to >= tau_from from the state x at tau_from.
+
+    The road input (the generator states 4..6) is switched off from the bump end on.
+    """
     y = x.copy()
-    if tau_from < duration < tau_to:
-        y = _expm(gen * (duration - tau_from)) @ y
+    if tau_from >= duration:
+        y[4] = 0.0
+        y[5] = 0.0
+        y[6] = 0.0
+    elif tau_to > duration:
+        y = _matvec(_expm(gen * (duration - tau_from)), x, np.empty(7))
         y[4] = 0.0
         y[5] = 0.0
         y[6] = 0.0
         tau_from = duration
     if tau_to > tau_from:
-        y = _expm(gen * (tau_to - tau_from)) @ y
+        y = _matvec(_expm(gen * (tau_to - tau_from)), y, np.empty(7))
     return y
 
 
 @njit(cache=True, nogil=True)
 def _state_derivatives(kt, gen, omega, x):
     """(DTL, dDTL/dtau, d2DTL/dtau2) from the augmented state x."""
-    dx = gen @ x
+    dx = _matvec(gen, x, np.empty(7))
     # x_r = g1 - g2, x_r' = w g3, x_r'' = w^2 g2
     y0 = kt * (x[1] - x[4] + x[5])
     y1 = kt * (x[3] - omega * x[6])
@@ -589,13 +704,19 @@ def _state_refine(kt, gen, omega, duration, x_lo, lo, mid, hi, sign):
 
 @njit(cache=True, nogil=True)
 def _state_space_max(kt, ks, cs, mb, mw, omega, duration, omega_ref):
-    """Exact max |DTL| (unit amplitude) by exact discretisation; returns (value, tau, flags)."""
+    """Exact max |DTL| (unit amplitude) by exact discretisation; returns (value, tau, flags).
+
+    Same grid and candidate policy as ``_modal_max``; each candidate keeps the exact state at
+    the start of its bracket, from which the refinement propagates.
+    """
     gen = _augmented_matrix(kt, ks, cs, mb, mw, omega)
     dt, n_bump = _grid_step(omega_ref, duration)
+    margin = _refine_margin(omega_ref, dt)
     phi = _expm(gen * dt)
     x = np.zeros(7)
-    x[4] = 1.0
-    x[5] = 1.0
+    x[4] = 1.0  # g1 = 1
+    x[5] = 1.0  # g2 = cos(0)
+    x_next = np.empty(7)
     n_cap = int(math.ceil(FREE_RESPONSE_CAP / dt))
     cand_val = np.empty(PEAK_CANDIDATES)
     cand_tau = np.empty(PEAK_CANDIDATES)
@@ -605,69 +726,76 @@ def _state_space_max(kt, ks, cs, mb, mw, omega, duration, omega_ref):
     history[0, :] = x
     count = 0
     best = 0.0
-    tau_best = 0.0
+    result = 0.0
+    tau_result = 0.0
     y_prev2 = 0.0
     y_prev = 0.0
     s_prev = 1.0
     stop_after = -1
-    capped = True
     for j in range(1, n_bump + n_cap + 1):
-        x = phi @ x
-        if j == n_bump:
+        _matvec(phi, x, x_next)
+        x, x_next = x_next, x
+        if j == n_bump:  # road input off from the bump end on
             x[4] = 0.0
             x[5] = 0.0
             x[6] = 0.0
         history[j % 3, :] = x
         y = _state_dtl(kt, x)
         ay = abs(y)
-        if y_prev > y_prev2 and y_prev >= ay:
-            before = history[(j - 2) % 3]
-            if count < PEAK_CANDIDATES:
-                slot = count
-                count += 1
-            else:
-                slot = 0
-                for k in range(1, count):
-                    if cand_val[k] < cand_val[slot]:
-                        slot = k
-                if y_prev <= cand_val[slot]:
-                    slot = -1
-            if slot >= 0:
-                cand_val[slot] = y_prev
-                cand_tau[slot] = (j - 1) * dt
-                cand_sign[slot] = s_prev
-                cand_state[slot, :] = before
         if ay > best:
             best = ay
-            tau_best = j * dt
+            if ay > result:
+                result = ay
+                tau_result = j * dt
+        if y_prev > y_prev2 and y_prev >= ay:  # sampled peak at j - 1, bracket from j - 2
+            before = history[(j - 2) % 3]
+            tau_c = (j - 1) * dt
+            if count < PEAK_CANDIDATES:
+                cand_val[count], cand_tau[count], cand_sign[count] = y_prev, tau_c, s_prev
+                cand_state[count, :] = before
+                count += 1
+            else:
+                k = _weakest_candidate(cand_val, count)
+                if y_prev > cand_val[k]:  # the weakest kept peak leaves the buffer
+                    if cand_val[k] >= best * (1.0 - margin):
+                        value, tau_r = _state_refine(kt, gen, omega, duration,
+                                                     cand_state[k].copy(), cand_tau[k] - dt,
+                                                     cand_tau[k], cand_tau[k] + dt,
+                                                     cand_sign[k])
+                        if value > result:
+                            result = value
+                            tau_result = tau_r
+                    cand_val[k], cand_tau[k], cand_sign[k] = y_prev, tau_c, s_prev
+                    cand_state[k, :] = before
+                elif y_prev >= best * (1.0 - margin):  # the new peak is not kept: refine now
+                    value, tau_r = _state_refine(kt, gen, omega, duration, before.copy(),
+                                                 tau_c - dt, tau_c, tau_c + dt, s_prev)
+                    if value > result:
+                        result = value
+                        tau_result = tau_r
         y_prev2 = y_prev
         y_prev = ay
         s_prev = 1.0 if y >= 0.0 else -1.0
         if j == stop_after:
-            capped = False
             break
         if j > n_bump and stop_after < 0 and (j & 7) == 0:
+            # |DTL| = kt |xw| <= sqrt(2 kt E), E the mechanical energy, non-increasing
             energy = 0.5 * (mb * x[2] * x[2] + mw * x[3] * x[3]
                             + ks * (x[0] - x[1]) ** 2 + kt * x[1] * x[1])
             if math.sqrt(2.0 * kt * energy) < best:
                 stop_after = j + 1
-    flags = FLAG_STATE_SPACE
-    if capped:
-        flags |= FLAG_CAPPED
-    margin = _refine_margin(omega_ref, dt)
-    result = best
     for c in range(count):
         if cand_val[c] >= best * (1.0 - margin):
             tau_c = cand_tau[c]
             value, tau_r = _state_refine(kt, gen, omega, duration, cand_state[c].copy(),
                                          tau_c - dt, tau_c, tau_c + dt, cand_sign[c])
-            if value < cand_val[c]:
-                value = cand_val[c]
-                tau_r = tau_c
             if value > result:
                 result = value
-                tau_best = tau_r
-    return result, tau_best, flags
+                tau_result = tau_r
+    flags = FLAG_STATE_SPACE
+    if stop_after < 0:
+        flags |= FLAG_CAPPED
+    return result, tau_result, flags
 
 
 # ----------------------------------------------------------------------------- per design, batch
@@ -682,7 +810,7 @@ def _max_abs_dtl_one(kt, ks, cs, mb, mw, omega, duration, method):
     for i in range(4):
         if roots[i].imag != 0.0:
             omega_ref = max(omega_ref, abs(roots[i]))
-    modal = method == _METHOD_AUTO and (flags & FLAG_EIGVALS_ROOTS) == 0
+    modal = method == _METHOD_AUTO and (flags & FLAG_ROOTS_FAILED) == 0
     if modal and _modal_sum_is_well_conditioned(roots, omega):
         lam = np.empty(5, dtype=np.complex128)
         coef_bump = np.empty(5, dtype=np.complex128)
@@ -696,15 +824,38 @@ def _max_abs_dtl_one(kt, ks, cs, mb, mw, omega, duration, method):
     return value, tau, flags | f
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _max_abs_dtl_batch(designs, amplitude, duration, mb, mw, method, value, tau, flags):
+    """All rows of ``designs`` on the calling thread, without the GIL."""
     omega = 2.0 * math.pi / duration
-    for i in prange(designs.shape[0]):
+    for i in range(designs.shape[0]):
         v, t, f = _max_abs_dtl_one(designs[i, 0], designs[i, 1], designs[i, 2], mb, mw,
                                    omega, duration, method)
         value[i] = amplitude * v
         tau[i] = t
         flags[i] = f
+
+
+def _run_batch(designs, amplitude, duration, mb, mw, method, value, tau, flags):
+    """Split large batches over ``numba.get_num_threads()`` threads (the kernel drops the GIL)."""
+    n = designs.shape[0]
+    workers = min(numba.get_num_threads(), max(1, n // (PARALLEL_MIN_DESIGNS // 2)))
+    if workers <= 1:
+        _max_abs_dtl_batch(designs, amplitude, duration, mb, mw, method, value, tau, flags)
+        return
+    edges = np.linspace(0, n, workers + 1).astype(np.int64)
+
+    def chunk(k):
+        lo, hi = edges[k], edges[k + 1]
+        _max_abs_dtl_batch(designs[lo:hi], amplitude, duration, mb, mw, method, value[lo:hi],
+                           tau[lo:hi], flags[lo:hi])
+
+    threads = [threading.Thread(target=chunk, args=(k,)) for k in range(1, workers)]
+    for thread in threads:
+        thread.start()
+    chunk(0)
+    for thread in threads:
+        thread.join()
 
 
 # ----------------------------------------------------------------------------- public API
@@ -783,7 +934,7 @@ def max_abs_dtl_details(designs, bump, mb: float = 4450.0, mw: float = 550.0) ->
     tau = np.empty(n)
     flags = np.empty(n, dtype=np.int64)
     if n:
-        _max_abs_dtl_batch(arr, a, duration, mb, mw, _METHOD_AUTO, value, tau, flags)
+        _run_batch(arr, a, duration, mb, mw, _METHOD_AUTO, value, tau, flags)
     return ObjectiveDetails(
         value=value,
         peak_time=tau + float(bump.start),

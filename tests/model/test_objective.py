@@ -253,15 +253,41 @@ def test_state_space_path_agrees_with_the_modal_path():
     designs = np.vstack([random_designs(rng, 100, **reading) for reading in
                          BOUND_READINGS.values()])
     designs = np.vstack([designs, random_designs(rng, 20, (1e5, 3e6), (1e5, 3e6), (50, 5e3))])
-    duration = 0.8 / PAPER_SPEED
-    results = {}
+    modal, state_space = _both_paths(designs)
+    np.testing.assert_allclose(modal, state_space, rtol=1e-9)
+    details = max_abs_dtl_details(designs, paper_bump())
+    assert not details.state_space.any()
+
+
+def _both_paths(designs, duration=0.8 / PAPER_SPEED):
+    """Unit-amplitude results of the modal path (auto) and the forced state-space path."""
+    results = []
     for method in (objective._METHOD_AUTO, objective._METHOD_STATE_SPACE):
         value, tau = np.empty(len(designs)), np.empty(len(designs))
         flags = np.empty(len(designs), dtype=np.int64)
         objective._max_abs_dtl_batch(designs, 1.0, duration, MB, MW, method, value, tau, flags)
-        results[method] = value
-        assert np.all((flags & objective.FLAG_STATE_SPACE != 0) == (method == 1))
-    np.testing.assert_allclose(results[0], results[1], rtol=1e-9)
+        results.append(value)
+    return results
+
+
+def test_early_peak_that_leaves_the_candidate_buffer_is_still_refined():
+    """Nearly undamped slow mode: dozens of later peaks sample higher than the true maximum."""
+    design = (2.39509731e4, 9.73293466e7, 7.31026867e5)
+    bump = paper_bump(half_height=1.0)
+    reference = ode_max_abs_dtl(design, bump, t_free=10.0, n_grid=200001, n_refine=20)
+    for value in _both_paths(np.array([design])):
+        assert value[0] == pytest.approx(reference.value, rel=EXACT_RTOL)
+
+
+def test_extreme_designs_are_finite_and_both_paths_agree():
+    rng = np.random.default_rng(12)
+    n = 400
+    designs = np.column_stack([10 ** rng.uniform(4, 8, n), 10 ** rng.uniform(3, 8, n),
+                               10 ** rng.uniform(1, 6.5, n)])
+    designs[::40, 2] = 0.0
+    modal, state_space = _both_paths(designs)
+    assert np.all(np.isfinite(modal)) and np.all(modal > 0)
+    np.testing.assert_allclose(modal, state_space, rtol=1e-6)
 
 
 # ----------------------------------------------------------------------------- batch properties
@@ -275,12 +301,24 @@ def test_result_is_linear_in_the_bump_height():
     np.testing.assert_array_equal(double, 2.0 * single)
 
 
-def test_batch_of_identical_rows_equals_the_single_row():
+@pytest.mark.parametrize("n", [257, objective.PARALLEL_MIN_DESIGNS + 3],
+                         ids=["one_thread", "threads"])
+def test_batch_of_identical_rows_equals_the_single_row(n):
     bump = paper_bump()
     single = max_abs_dtl(np.array([PSO]), bump)
-    batch = max_abs_dtl(np.tile(PSO, (257, 1)), bump)
-    assert batch.shape == (257,)
+    batch = max_abs_dtl(np.tile(PSO, (n, 1)), bump)
+    assert batch.shape == (n,)
     np.testing.assert_array_equal(batch, single[0])
+
+
+def test_parallel_batch_equals_serial_batch():
+    rng = np.random.default_rng(9)
+    designs = random_designs(rng, 3 * objective.PARALLEL_MIN_DESIGNS, **BOUND_READINGS["swapped"])
+    bump = paper_bump()
+    batch = max_abs_dtl(designs, bump)
+    chunks = np.concatenate([max_abs_dtl(designs[i:i + 100], bump)
+                             for i in range(0, len(designs), 100)])
+    np.testing.assert_array_equal(batch, chunks)
 
 
 def test_batch_equals_row_by_row_and_accepts_any_layout():

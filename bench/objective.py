@@ -1,0 +1,172 @@
+"""Benchmark of the compiled objective ``model.max_abs_dtl`` against a per-design ODE reference.
+
+    python bench/objective.py [--designs 140000] [--reference 60] [--seed 0]
+
+Prints, in one run on the same machine:
+* first-call cost in a fresh subprocess with a cold numba cache (compilation) and a warm one
+  (cache load), import excluded;
+* evaluations per second of ``max_abs_dtl`` on ``--designs`` random designs uniform over the
+  swapped bounds (1.5e6 <= kt <= 2e6, 1e5 <= ks <= 3e6, 1e4 <= cs <= 3e5), once as one batch and
+  once as a paper-scale swarm (70 particles x 2000 iterations, one call per iteration);
+* evaluations per second of the way one would do it with scipy: one ``solve_ivp`` (RK45,
+  rtol 1e-6, atol 1e-9, t_eval every 1 ms over 0..5 s) per design, max |DTL| over the samples,
+  on a sample of ``--reference`` of the same designs, with its error against the exact value;
+* the ratio of the two rates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numba  # noqa: E402
+
+from model.objective import max_abs_dtl  # noqa: E402
+from model.road import Bump  # noqa: E402
+
+MB, MW = 4450.0, 550.0
+SWAPPED_BOUNDS = np.array([[1.5e6, 2e6], [1e5, 3e6], [1e4, 3e5]])  # kt, ks, cs rows
+SWARM_PARTICLES, SWARM_ITERATIONS = 70, 2000
+
+FIRST_CALL_SCRIPT = """
+import json, sys, time
+sys.path.insert(0, {root!r})
+t0 = time.perf_counter()
+import numpy as np
+from model.objective import max_abs_dtl
+from model.road import Bump
+t1 = time.perf_counter()
+max_abs_dtl(np.array([[1997216.0, 123807.0, 21053.0]]), Bump())
+t2 = time.perf_counter()
+print(json.dumps({{"import": t1 - t0, "first_call": t2 - t1}}))
+"""
+
+
+def first_call_cost(cache_dir: str) -> dict:
+    """Import and first-call time (s) in a fresh interpreter using ``cache_dir`` for numba."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    out = subprocess.run([sys.executable, "-c", FIRST_CALL_SCRIPT.format(root=str(ROOT))],
+                         env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def random_designs(rng: np.random.Generator, n: int) -> np.ndarray:
+    return rng.uniform(SWAPPED_BOUNDS[:, 0], SWAPPED_BOUNDS[:, 1], size=(n, 3))
+
+
+def ode_max_abs_dtl(design, bump) -> float:
+    """The ordinary scipy way: one RK45 solve over 0..5 s sampled every 1 ms."""
+    kt, ks, cs = design
+    a, t0, duration = bump.half_height, bump.start, bump.length / bump.speed
+    omega = 2.0 * np.pi / duration
+    a_mat = np.array([
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [-ks / MB, ks / MB, -cs / MB, cs / MB],
+        [ks / MW, -(ks + kt) / MW, cs / MW, -cs / MW],
+    ])
+
+    def road(t):
+        return np.where((t >= t0) & (t <= t0 + duration), a * (1.0 - np.cos(omega * (t - t0))),
+                        0.0)
+
+    def rhs(t, x):
+        dx = a_mat @ x
+        dx[3] += kt / MW * road(t)
+        return dx
+
+    t_eval = np.arange(0.0, 5.0 + 5e-4, 1e-3)
+    sol = solve_ivp(rhs, (0.0, 5.0), np.zeros(4), method="RK45", t_eval=t_eval,
+                    rtol=1e-6, atol=1e-9)
+    return float(np.max(np.abs(kt * (sol.y[1] - road(sol.t)))))
+
+
+def best_time(func, repeats: int = 3) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=SWARM_PARTICLES * SWARM_ITERATIONS)
+    parser.add_argument("--reference", type=int, default=60, help="designs for the ODE reference")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    print(f"machine: {os.cpu_count()} cores, numba {numba.__version__}, "
+          f"{numba.get_num_threads()} threads")
+    with tempfile.TemporaryDirectory() as cache_dir:
+        cold = first_call_cost(cache_dir)
+        warm = first_call_cost(cache_dir)
+    print(f"first call, cold numba cache (JIT compile): {cold['first_call']:8.2f} s"
+          f"   (import {cold['import']:.2f} s)")
+    print(f"first call, warm numba cache (cache load):  {warm['first_call']:8.2f} s"
+          f"   (import {warm['import']:.2f} s)")
+
+    bump = Bump()
+    rng = np.random.default_rng(args.seed)
+    designs = random_designs(rng, args.designs)
+    max_abs_dtl(designs[:100], bump)  # load the cache / compile in this process
+
+    batch_time = best_time(lambda: max_abs_dtl(designs, bump))
+    batch_rate = args.designs / batch_time
+    print(f"max_abs_dtl, one batch of {args.designs} ({numba.get_num_threads()} threads): "
+          f"{batch_time:8.3f} s  "
+          f"{batch_rate:12,.0f} designs/s")
+
+    swarm = designs[:SWARM_PARTICLES * SWARM_ITERATIONS].reshape(-1, SWARM_PARTICLES, 3)
+
+    def run_swarm():
+        for positions in swarm:
+            max_abs_dtl(positions, bump)
+
+    swarm_time = best_time(run_swarm)
+    swarm_rate = swarm.shape[0] * SWARM_PARTICLES / swarm_time
+    print(f"max_abs_dtl, {swarm.shape[0]} calls of {SWARM_PARTICLES} (swarm): {swarm_time:8.3f} s  "
+          f"{swarm_rate:12,.0f} designs/s")
+
+    numba.set_num_threads(1)
+    single_time = best_time(lambda: max_abs_dtl(designs, bump))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    print(f"max_abs_dtl, one batch, 1 thread:      {single_time:8.3f} s  "
+          f"{args.designs / single_time:12,.0f} designs/s")
+
+    sample = designs[:args.reference]
+    start = time.perf_counter()
+    reference = np.array([ode_max_abs_dtl(row, bump) for row in sample])
+    reference_time = time.perf_counter() - start
+    reference_rate = len(sample) / reference_time
+    exact = max_abs_dtl(sample, bump)
+    error = np.abs(reference / exact - 1.0)
+    print(f"solve_ivp RK45 (rtol 1e-6, 1 ms t_eval, 0..5 s), {len(sample)} designs: "
+          f"{reference_time:8.3f} s  {reference_rate:12,.1f} designs/s")
+    print(f"  its max |DTL| vs the exact one: median {np.median(error):.1e}, "
+          f"max {error.max():.1e} relative")
+    print(f"speed-up, one batch: {batch_rate / reference_rate:10,.0f}x   "
+          f"swarm calls: {swarm_rate / reference_rate:10,.0f}x")
+
+    def verdict(rate):
+        return "met" if rate >= 1e5 and rate / reference_rate >= 1500 else "MISSED"
+
+    print(f"targets (>= 100,000 designs/s and >= 1,500x): batch {verdict(batch_rate)}, "
+          f"swarm calls {verdict(swarm_rate)}")
+
+
+if __name__ == "__main__":
+    main()
