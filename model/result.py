@@ -61,7 +61,8 @@ def _design_dict(names: tuple[str, ...], x: np.ndarray) -> dict[str, float]:
 
 
 def _mean_feasible(values: np.ndarray, feasible: np.ndarray) -> float:
-    return float(values[feasible].mean()) if np.any(feasible) else math.nan
+    selected = values[feasible]
+    return float(np.add.reduce(selected)) / selected.size if selected.size else math.nan
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,7 +303,8 @@ class RunRecorder:
             "mean_feasible": [],
             "snapshots": [],
         }
-        self.progress: Progress | None = None
+        self._latest: tuple | None = None
+        self._progress: Progress | None = None
         batch_evaluator = getattr(problem, "batch_evaluator", None)
         self._evaluate = batch_evaluator() if callable(batch_evaluator) else problem.evaluate
         self._started = time.perf_counter()
@@ -376,20 +378,40 @@ class RunRecorder:
         if self.iteration % self.history_stride == 0:
             self.snapshot(X, evaluation)
         self._track_stall()
-        self.progress = Progress(
-            iteration=self.iteration,
-            n_evaluations=self.n_evaluations,
-            best_x=_design_dict(self.names, self.best_x),
-            best_fun=self.best_fun,
-            best_violation=self.best_violation,
-            positions=X,
-            values=evaluation.objective,
-            feasible=evaluation.feasible,
-            mean_feasible=mean_feasible,
-            elapsed=self.elapsed,
-            violations=evaluation.violation,
+        # The Progress record is built only if someone asks for it (see ``progress``).
+        self._latest = (
+            self.iteration,
+            self.n_evaluations,
+            self.best_x.copy(),
+            self.best_fun,
+            self.best_violation,
+            X,
+            evaluation,
+            mean_feasible,
+            self.elapsed,
         )
-        return self.progress
+        self._progress = None
+
+    @property
+    def progress(self) -> Progress | None:
+        """The Progress record of the last finished iteration (None before the first)."""
+        if self._progress is None and self._latest is not None:
+            (iteration, n_evaluations, best_x, best_fun, best_violation, X, evaluation,
+             mean_feasible, elapsed) = self._latest  # fmt: skip
+            self._progress = Progress(
+                iteration=iteration,
+                n_evaluations=n_evaluations,
+                best_x=_design_dict(self.names, best_x),
+                best_fun=best_fun,
+                best_violation=best_violation,
+                positions=X,
+                values=evaluation.objective,
+                feasible=evaluation.feasible,
+                mean_feasible=mean_feasible,
+                elapsed=elapsed,
+                violations=evaluation.violation,
+            )
+        return self._progress
 
     def _track_stall(self) -> None:
         ref_violation, ref_fun = self._reference
@@ -479,17 +501,23 @@ class Run:
         return self
 
     def __next__(self) -> Progress:
-        if self._stop_reason is not None:
+        if not self.advance():
             raise StopIteration
+        return self._recorder.progress
+
+    def advance(self) -> bool:
+        """Run one iteration; False (and the run finished) if there is none to run."""
+        if self._stop_reason is not None:
+            return False
         if self._stop_event.is_set():
             self.finish("stopped")
-            raise StopIteration
+            return False
         if self._recorder.stalled:
             self.finish("stall")
-            raise StopIteration
+            return False
         if self._recorder.iteration >= self.max_iterations:
             self.finish("max_iterations")
-            raise StopIteration
+            return False
         if not self._begun:
             self._begun = True
             self._recorder.restart_clock()
@@ -497,11 +525,11 @@ class Run:
             next(self._steps)
         except StopIteration as ended:
             self.finish(ended.value or "max_iterations")
-            raise StopIteration from None
+            return False
         except BaseException:
             self.finish("stopped")
             raise
-        return self._recorder.progress
+        return True
 
     @property
     def finished(self) -> bool:
@@ -625,9 +653,13 @@ class Optimizer(param.Parameterized):
     ) -> OptimizationResult:
         """Run to the end; ``callback(progress)`` after every iteration may return True to stop."""
         run = self.run(problem)
-        for progress in run:
-            if callback is not None and callback(progress):
-                run.finish("callback")
+        if callback is None:
+            while run.advance():
+                pass
+        else:
+            for progress in run:
+                if callback(progress):
+                    run.finish("callback")
         return run.result()
 
     def stop(self) -> None:
