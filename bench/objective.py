@@ -93,13 +93,19 @@ def ode_max_abs_dtl(design, bump) -> float:
     return float(np.max(np.abs(kt * (sol.y[1] - road(sol.t)))))
 
 
-def best_time(func, repeats: int = 3) -> float:
+def best_time(func, repeats: int = 3) -> tuple[float, float]:
+    """(wall s, process CPU s) of the fastest of ``repeats`` runs."""
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         func()
-        times.append(time.perf_counter() - start)
+        times.append((time.perf_counter() - start, time.process_time() - start_cpu))
     return min(times)
+
+
+def report(label: str, wall: float, cpu: float, n: int) -> None:
+    print(f"{label:<48} {wall:8.3f} s {n / wall:12,.1f} designs/s "
+          f"({n / cpu:,.1f} per CPU-second)")
 
 
 def main() -> None:
@@ -109,8 +115,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    print(f"machine: {os.cpu_count()} cores, numba {numba.__version__}, "
-          f"{numba.get_num_threads()} threads")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"machine: {os.cpu_count()} cores, load average {load} (other work shares the cores), "
+          f"numba {numba.__version__}")
     with tempfile.TemporaryDirectory() as cache_dir:
         cold = first_call_cost(cache_dir)
         warm = first_call_cost(cache_dir)
@@ -124,11 +131,10 @@ def main() -> None:
     designs = random_designs(rng, args.designs)
     max_abs_dtl(designs[:100], bump)  # load the cache / compile in this process
 
-    batch_time = best_time(lambda: max_abs_dtl(designs, bump))
+    batch_time, batch_cpu = best_time(lambda: max_abs_dtl(designs, bump))
     batch_rate = args.designs / batch_time
-    print(f"max_abs_dtl, one batch of {args.designs} ({numba.get_num_threads()} threads): "
-          f"{batch_time:8.3f} s  "
-          f"{batch_rate:12,.0f} designs/s")
+    report(f"max_abs_dtl, one batch of {args.designs} ({numba.get_num_threads()} threads)",
+           batch_time, batch_cpu, args.designs)
 
     swarm = designs[:SWARM_PARTICLES * SWARM_ITERATIONS].reshape(-1, SWARM_PARTICLES, 3)
 
@@ -136,26 +142,27 @@ def main() -> None:
         for positions in swarm:
             max_abs_dtl(positions, bump)
 
-    swarm_time = best_time(run_swarm)
-    swarm_rate = swarm.shape[0] * SWARM_PARTICLES / swarm_time
-    print(f"max_abs_dtl, {swarm.shape[0]} calls of {SWARM_PARTICLES} (swarm): {swarm_time:8.3f} s  "
-          f"{swarm_rate:12,.0f} designs/s")
+    swarm_time, swarm_cpu = best_time(run_swarm)
+    n_swarm = swarm.shape[0] * SWARM_PARTICLES
+    swarm_rate = n_swarm / swarm_time
+    report(f"max_abs_dtl, {swarm.shape[0]} calls of {SWARM_PARTICLES} (swarm)", swarm_time,
+           swarm_cpu, n_swarm)
 
     numba.set_num_threads(1)
-    single_time = best_time(lambda: max_abs_dtl(designs, bump))
+    single_time, single_cpu = best_time(lambda: max_abs_dtl(designs, bump))
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    print(f"max_abs_dtl, one batch, 1 thread:      {single_time:8.3f} s  "
-          f"{args.designs / single_time:12,.0f} designs/s")
+    report("max_abs_dtl, one batch, 1 thread", single_time, single_cpu, args.designs)
 
     sample = designs[:args.reference]
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     reference = np.array([ode_max_abs_dtl(row, bump) for row in sample])
     reference_time = time.perf_counter() - start
+    reference_cpu = time.process_time() - start_cpu
     reference_rate = len(sample) / reference_time
     exact = max_abs_dtl(sample, bump)
     error = np.abs(reference / exact - 1.0)
-    print(f"solve_ivp RK45 (rtol 1e-6, 1 ms t_eval, 0..5 s), {len(sample)} designs: "
-          f"{reference_time:8.3f} s  {reference_rate:12,.1f} designs/s")
+    print("reference: one solve_ivp per design (RK45, rtol 1e-6, atol 1e-9, t_eval 1 ms, 0..5 s)")
+    report(f"solve_ivp, {len(sample)} designs", reference_time, reference_cpu, len(sample))
     print(f"  its max |DTL| vs the exact one: median {np.median(error):.1e}, "
           f"max {error.max():.1e} relative")
     print(f"speed-up, one batch: {batch_rate / reference_rate:10,.0f}x   "

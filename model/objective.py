@@ -31,15 +31,18 @@ Method (no ODE integration, no time-stepping error):
   so doubling ``a`` doubles the result exactly.
 * DTL is sampled on a uniform grid (``SAMPLES_PER_PERIOD`` samples per period of the fastest
   mode or of the bump, the grid hits the bump end exactly); each term advances by one complex
-  multiplication per step. The largest sampled local maxima of |DTL| (up to
-  ``PEAK_CANDIDATES``) are kept, and every one within a margin of the best is refined on the
-  analytic expression by safeguarded Newton iteration on d DTL / dt (golden section if the
-  bracket has no sign change), so the returned value is the exact local maximum.
+  multiplication per step. Sampled local maxima of |DTL| are buffered (``PEAK_CANDIDATES``)
+  and every one within a margin of the best sample (several times the worst sampling error of
+  a sinusoid at the grid's fastest frequency) is refined on the analytic expression by
+  safeguarded Newton iteration on d DTL / dt (golden section if the bracket has no sign
+  change); a peak pushed out of the full buffer is refined at once, so none is lost to the
+  buffer's size. The value returned is the exact local maximum, not a grid value.
 * After the bump, the remaining response is bounded by sum_i |gamma_i| e^{Re(lambda_i) tau'}
-  (tau' = time since the bump end). Sampling stops as soon as that bound is below the running
-  maximum, which proves no later peak can be larger. An undamped design (``cs = 0``) never
-  decays: it is followed for ``FREE_RESPONSE_CAP`` seconds after the bump end and the value
-  returned is the maximum over that capped window (flagged ``capped`` in the details).
+  (gamma_i = beta_i (e^{lambda_i T} - 1), tau' = time since the bump end). Sampling stops as
+  soon as that bound is below the running maximum, which proves no later peak can be larger.
+  An undamped design (``cs = 0``) never decays: it is followed for ``FREE_RESPONSE_CAP``
+  seconds after the bump end and the value returned is the maximum over that capped window
+  (flagged ``capped`` in the details).
 * If two poles nearly coincide (near-critical damping of a mode) or a pole sits on the forcing
   frequency (``cs = 0`` resonance), the residues cancel badly. Those designs use an exact
   discretisation instead: the 4-state system augmented with the 3-state cosine generator is
@@ -48,11 +51,11 @@ Method (no ODE integration, no time-stepping error):
   refined by Newton iteration with the exact state at the trial time.
 * Batches of ``PARALLEL_MIN_DESIGNS`` rows or more are split over ``numba.get_num_threads()``
   threads running the ``nogil`` kernel; smaller ones run on the calling thread. (A numba
-  ``parallel=True``/prange loop was measured as well: same throughput on large batches, but 12 s
-  more compilation, an OpenMP barrier that collapses small batches on a loaded machine, and a
-  threading layer that is not fork-safe.) Every kernel is compiled with ``cache=True`` (the
-  cache lands in ``model/__pycache__``) and ``nogil=True``. Each row is computed the same way on
-  either path, so a row's result does not depend on the batch it is in.
+  ``parallel=True``/prange loop was measured too: the same throughput on large batches, but
+  longer compilation, small batches collapsing on a loaded machine when the OpenMP barrier
+  waits for a descheduled thread, and GNU OpenMP is not fork-safe.) Every kernel is compiled
+  with ``cache=True`` (the cache lands in ``model/__pycache__``) and ``nogil=True``. Each row is
+  computed the same way on either path, so a row's result does not depend on its batch.
 """
 
 from __future__ import annotations
@@ -614,7 +617,7 @@ def _augmented_matrix(kt, ks, cs, mb, mw, omega):
 
 @njit(cache=True, nogil=True)
 def _state_dtl(kt, x):
-    """DTL = kt (xw - xr) and its first two time derivatives need the generator: value only."""
+    """DTL = kt (xw - xr) of the augmented state, x_r = g1 - g2."""
     return kt * (x[1] - (x[4] - x[5]))
 
 

@@ -399,3 +399,10 @@ def test_bad_design_shapes_are_rejected(shape):
 def test_bad_masses_and_bumps_are_named(kwargs, bump, match):
     with pytest.raises(ValueError, match=match):
         max_abs_dtl(np.array([PSO]), bump, **kwargs)
+
+
+def test_accepts_the_model_bump():
+    road = pytest.importorskip("model.road")
+    bump = road.Bump(half_height=0.05)
+    expected = max_abs_dtl(np.array([PSO]), paper_bump(half_height=0.05))
+    np.testing.assert_array_equal(max_abs_dtl(np.array([PSO]), bump), expected)
