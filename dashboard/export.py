@@ -485,6 +485,8 @@ def _time_section(state: AppState, designs: dict[str, QuarterCar]) -> list:
     figures = time_history_figures(responses)
     animation = quarter_car_animation(responses[CURRENT_LABEL], speed=bump.speed,
                                       cursors=figures.cursors)
+    plots = figures.panel(columns=1, panel_height=190)  # stacked on one time axis, as live
+    plots.param.update(min_width=480, styles={"flex": "1 1 480px"})
     caption = (
         f"Bump of height {2e3 * bump.half_height:.0f} mm (a = {1e3 * bump.half_height:.1f} mm), "
         f"length {bump.length:g} m, crossed at {3.6 * bump.speed:.2f} km/h from "
@@ -496,8 +498,8 @@ def _time_section(state: AppState, designs: dict[str, QuarterCar]) -> list:
     return [
         _heading("Bump response (time domain)"),
         pn.pane.Markdown(caption, sizing_mode="stretch_width"),
-        pn.FlexBox(figures.panel(columns=2), animation, flex_wrap="wrap",
-                   align_items="flex-start", sizing_mode="stretch_width"),
+        pn.FlexBox(plots, animation, flex_wrap="wrap", align_items="flex-start",
+                   sizing_mode="stretch_width"),
         pn.pane.Markdown("#### Metrics over the bump (loads in kN, SWS in mm; "
                          "Δ = change vs the GA design)", margin=(10, 10, 0, 10)),
         _html(_html_table(frame, "metric"), name="metrics_table"),
@@ -561,11 +563,15 @@ def _optimisation_section(state: AppState) -> list:
                             feasible=last["feasible"], best_x=result.x, best_fun=result.fun),
             objective,
         )
-    run_settings = [
-        ParameterRow("Settings of the run", f"result.{name}", name, value,
-                     format_parameter(value), unit_of(name, ""), "")
-        for name, value in settings.items() if name != "problem"
-    ]
+    optimizer = {"pso": state.pso, "ga": state.ga}.get(result.algorithm)
+    run_settings = []
+    for name, value in settings.items():
+        if name == "problem":
+            continue
+        known = optimizer is not None and name in optimizer.param
+        doc = " ".join((optimizer.param[name].doc or "").split()) if known else ""
+        run_settings.append(ParameterRow("Settings of the run", f"result.{name}", name, value,
+                                         format_parameter(value), unit_of(name, doc), doc))
     iteration = last["iteration"] if last is not None else result.iterations
     return [
         _heading(f"Last optimisation run ({result.algorithm.upper()})"),

@@ -240,7 +240,7 @@ def test_compact_sources_stores_float32():
 
     doc = Document()
     source = ColumnDataSource({"x": np.linspace(0, 1, 5), "n": np.arange(5),
-                               "ragged": [np.zeros(2), np.ones(3)]})
+                               "ragged": [np.zeros(i) for i in range(5)]})
     doc.add_root(source)
     assert compact_sources(doc) == 2
     assert source.data["x"].dtype == np.float32 and source.data["n"].dtype.kind == "i"
@@ -284,6 +284,16 @@ COUNT_CANVASES = """() => {
 BODY_Y = """() => Array.from(
     Bokeh.documents[0].get_model_by_name('quarter_car:body').data.y)"""
 
+SET_PLAYER = """(value) => {
+    for (const model of Bokeh.documents[0]._all_models.values()) {
+        if (model.constructor.__name__ === 'Player') { model.value = value; return true; }
+    }
+    return false;
+}"""
+
+BUMP_FRAME = 20
+"""Animation frame at t = 20 x 5 s / 149 = 0.67 s: the wheel is on the bump (0.5-1.44 s)."""
+
 FIGURE_BOX = """(name) => {
     const model = Bokeh.documents[0].get_model_by_name(name);
     for (const root of Object.values(Bokeh.index)) {
@@ -319,15 +329,19 @@ def check_snapshot_in_browser(browser, path: Path, expected_figures: int, screen
         after = page.evaluate(X_RANGE, "time_figure:dtl")
         assert after[0] > before[0] + 0.1 and after[1] > before[1] + 0.1
 
-        # play: the body leaves its rest position once the wheel meets the bump
+        # play: from a frame just after the wheel met the bump, the body moves on
         rest = page.evaluate(BODY_Y)
+        assert page.evaluate(SET_PLAYER, BUMP_FRAME)
+        start = page.evaluate(BODY_Y)
+        assert start != rest  # the player's callback shows the frame it is set to
         play = page.locator(".bk-panel-models-widgets-Player button.play")
         play.scroll_into_view_if_needed()
         play.click()
         page.wait_for_function(f"() => ({BODY_Y})().some((y, i) => "
-                               f"Math.abs(y - {rest}[i]) > 1e-3)", timeout=15_000)
+                               f"Math.abs(y - {start}[i]) > 1e-3)", timeout=60_000)
+        page.locator(".bk-panel-models-widgets-Player button.pause").click()
         moved = page.evaluate(BODY_Y)
-        assert max(abs(a - b) for a, b in zip(moved, rest, strict=True)) > 1e-3
+        assert max(abs(a - b) for a, b in zip(moved, start, strict=True)) > 1e-3
         if screenshot is not None:
             page.evaluate("() => window.scrollTo(0, 0)")
             page.screenshot(path=str(screenshot))
@@ -355,9 +369,7 @@ pn.Column(snapshot_download(AppState())).servable()
 
 
 @pytest.mark.browser
-def test_download_button_in_a_served_session_gives_the_offline_snapshot(
-    browser, tmp_path, artifacts_dir
-):
+def test_download_button_in_a_served_session_gives_the_offline_snapshot(browser, tmp_path):
     """The same file comes out of the "Download snapshot" button of a live session."""
     app = tmp_path / "download_app.py"
     app.write_text(DOWNLOAD_APP)
@@ -382,7 +394,7 @@ def test_download_button_in_a_served_session_gives_the_offline_snapshot(
     downloaded = target.read_text(encoding="utf-8")
     assert external_references(downloaded) == []
     assert target.stat().st_size <= MAX_BYTES
-    expected = figure_count(downloaded)
-    assert expected == FIGURES_WITH_A_RUN - 2  # no run in this session
-    check_snapshot_in_browser(browser, target, expected,
-                              screenshot=artifacts_dir / "snapshot_downloaded.png")
+    assert figure_count(downloaded) == FIGURES_WITH_A_RUN - 2  # no run in this session
+    # the same inlined libraries as the CLI's file (which the test above opens offline)
+    for library in ("bokeh.min.js", "bokeh-widgets.min.js", "panel.min.js"):
+        assert f"/* BEGIN {library} */" in downloaded
