@@ -10,7 +10,10 @@ Prints, in one process on the same machine:
   samples), timed on ``--reference`` designs and extrapolated, and the ratio;
 * pyswarms' ``GlobalBestPSO`` on the same objective (max |DTL| + 1e6 N/Hz x violation, as
   pyswarms has no constraints), the same swarm size, coefficients and evaluation budget,
-  against ours over ``--seeds`` seeds: best feasible max |DTL| reached and wall time.
+  against ours over ``--seeds`` seeds: best feasible max |DTL| reached, wall and CPU time;
+  also on the printed reading of the bounds and on short budgets.
+
+Wall times on a shared machine follow its load; the CPU times and the ODE ratios do not.
 
 Targets (2-core machine): paper-scale run <= 1.5 s, full grid <= 30 s, our median best <=
 pyswarms' median best.
@@ -77,7 +80,9 @@ def ode_seconds_per_design(problem: SuspensionProblem, n: int, seed: int) -> tup
     return elapsed / n, float(np.max(np.abs(reference / exact - 1.0)))
 
 
-def pyswarms_run(problem: SuspensionProblem, seed: int) -> dict:
+def pyswarms_run(
+    problem: SuspensionProblem, seed: int, particles: int = PARTICLES, iterations: int = ITERATIONS
+) -> dict:
     """GlobalBestPSO with our coefficients, clip-like boundaries, the same budget."""
     import pyswarms
 
@@ -92,27 +97,30 @@ def pyswarms_run(problem: SuspensionProblem, seed: int) -> dict:
     np.random.seed(seed)  # pyswarms draws from numpy's global state
     with tempfile.TemporaryDirectory() as scratch, contextlib.chdir(scratch):  # its report.log
         optimizer = pyswarms.single.GlobalBestPSO(
-            n_particles=PARTICLES,
+            n_particles=particles,
             dimensions=3,
             options={"c1": 1.49618, "c2": 1.49618, "w": 0.7298},
             bounds=(problem.lower, problem.upper),
             bh_strategy="nearest",
         )
-        start = time.perf_counter()
-        _, position = optimizer.optimize(cost, iters=ITERATIONS + 1, verbose=False)
-        elapsed = time.perf_counter() - start
+        start, cpu_started = time.perf_counter(), time.process_time()
+        _, position = optimizer.optimize(cost, iters=iterations + 1, verbose=False)
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_started
     evaluation = problem.evaluate(position[None, :])
     return {
         "fun": float(evaluation.objective[0]),
         "feasible": bool(evaluation.feasible[0]),
         "elapsed": elapsed,
+        "cpu": cpu,
         "n_evaluations": evaluations[0],
     }
 
 
-def ours_run(problem: SuspensionProblem, seed: int) -> dict:
+def ours_run(
+    problem: SuspensionProblem, seed: int, particles: int = PARTICLES, iterations: int = ITERATIONS
+) -> dict:
     cpu_started = time.process_time()
-    result = ParticleSwarm(n_particles=PARTICLES, n_iterations=ITERATIONS, seed=seed).optimize(
+    result = ParticleSwarm(n_particles=particles, n_iterations=iterations, seed=seed).optimize(
         problem
     )
     return {
@@ -152,17 +160,23 @@ def main() -> None:
     )
 
     # ------------------------------------------------------------------ paper-scale run
-    runs = [ours_run(problem, seed) for seed in range(args.seeds)]
+    # ours and pyswarms alternate seed by seed, so a changing machine load hits both alike
+    runs, theirs = [], []
+    for seed in range(args.seeds):
+        runs.append(ours_run(problem, seed))
+        theirs.append(pyswarms_run(problem, seed))
     times = [run["elapsed"] for run in runs]
     n_eval = runs[0]["n_evaluations"]
     paper_scale = statistics.median(times)
+    cpu_median = statistics.median(r["cpu"] for r in runs)
     print(
         f"\npaper-scale PSO run ({PARTICLES} x {ITERATIONS}, {n_eval:,} evaluations): "
         f"median {paper_scale:.2f} s wall over {len(runs)} seeds (min {min(times):.2f}, "
-        f"max {max(times):.2f}; CPU median {statistics.median(r['cpu'] for r in runs):.2f} s); "
+        f"max {max(times):.2f}; CPU median {cpu_median:.2f} s); "
         f"ODE-priced {n_eval * ode_seconds:,.0f} s, "
         f"ratio {n_eval * ode_seconds / paper_scale:,.0f}x"
-        f"   [target <= 1.5 s: {verdict(paper_scale <= 1.5)}]"
+        f"   [target <= 1.5 s: wall {verdict(paper_scale <= 1.5)}, "
+        f"CPU {verdict(cpu_median <= 1.5)}]"
     )
 
     # ------------------------------------------------------------------ Table 1 grid
@@ -186,7 +200,6 @@ def main() -> None:
     )
 
     # ------------------------------------------------------------------ vs pyswarms
-    theirs = [pyswarms_run(problem, seed) for seed in range(args.seeds)]
     paper = QuarterCar.preset("paper_pso")
     paper_value = problem.evaluate([[paper.kt, paper.ks, paper.cs]]).objective[0]
     print(
@@ -194,14 +207,14 @@ def main() -> None:
         f"paper's PSO design {paper_value / 1e3:.4f} kN:"
     )
     print(
-        f"{'seed':>4}  {'ours kN':>10} {'feasible':>8} {'s':>6}   "
-        f"{'pyswarms kN':>11} {'feasible':>8} {'s':>6}"
+        f"{'seed':>4}  {'ours kN':>10} {'feasible':>8} {'wall s':>6} {'CPU s':>6}   "
+        f"{'pyswarms kN':>11} {'feasible':>8} {'wall s':>6} {'CPU s':>6}"
     )
     for seed, (mine, other) in enumerate(zip(runs, theirs, strict=True)):
         print(
             f"{seed:>4}  {mine['fun'] / 1e3:10.4f} {str(mine['feasible']):>8} "
-            f"{mine['elapsed']:6.2f}   {other['fun'] / 1e3:11.4f} "
-            f"{str(other['feasible']):>8} {other['elapsed']:6.2f}"
+            f"{mine['elapsed']:6.2f} {mine['cpu']:6.2f}   {other['fun'] / 1e3:11.4f} "
+            f"{str(other['feasible']):>8} {other['elapsed']:6.2f} {other['cpu']:6.2f}"
         )
 
     def feasible_median(results):
@@ -210,11 +223,36 @@ def main() -> None:
 
     ours_median, theirs_median = feasible_median(runs), feasible_median(theirs)
     print(
-        f"median best: ours {ours_median / 1e3:.4f} kN, pyswarms {theirs_median / 1e3:.4f} kN; "
-        f"median time: ours {statistics.median(times):.2f} s, pyswarms "
-        f"{statistics.median(r['elapsed'] for r in theirs):.2f} s   "
+        f"median best: ours {ours_median:.3f} N, pyswarms {theirs_median:.3f} N; "
+        f"median wall / CPU time: ours {statistics.median(times):.2f} / "
+        f"{statistics.median(r['cpu'] for r in runs):.2f} s, pyswarms "
+        f"{statistics.median(r['elapsed'] for r in theirs):.2f} / "
+        f"{statistics.median(r['cpu'] for r in theirs):.2f} s   "
         f"[target ours <= pyswarms: {verdict(ours_median <= theirs_median)}]"
     )
+    printed = SuspensionProblem.preset("printed")
+    print(
+        "\nthe printed reading of the bounds (two basins, ~18.8 and ~10.2 kN), "
+        f"{PARTICLES} x {ITERATIONS}:"
+    )
+    mine = [ours_run(printed, seed) for seed in range(args.seeds)]
+    other = [pyswarms_run(printed, seed) for seed in range(args.seeds)]
+    print(f"  ours     {[round(r['fun'] / 1e3, 3) for r in mine]} kN")
+    print(f"  pyswarms {[round(r['fun'] / 1e3, 3) for r in other]} kN")
+    print(
+        f"  median best: ours {feasible_median(mine):.2f} N, pyswarms "
+        f"{feasible_median(other):.2f} N   [ours <= pyswarms: "
+        f"{verdict(feasible_median(mine) <= feasible_median(other))}]"
+    )
+    print("\nshort budgets (Table 1's small cells), median best max |DTL| over the seeds, N:")
+    for reading, case in (("swapped", problem), ("printed", printed)):
+        for particles, iterations in ((30, 30), (30, 100), (70, 100)):
+            mine = [ours_run(case, s, particles, iterations) for s in range(args.seeds)]
+            other = [pyswarms_run(case, s, particles, iterations) for s in range(args.seeds)]
+            print(
+                f"  {reading} {particles:>3} x {iterations:<4} ours {feasible_median(mine):9.2f}"
+                f"   pyswarms {feasible_median(other):9.2f}"
+            )
     best = min(runs, key=lambda r: (not r["feasible"], r["fun"]))
     print(
         f"best design: kt {best['x']['kt']:,.0f} N/m, ks {best['x']['ks']:,.0f} N/m, "

@@ -105,7 +105,8 @@ class ParticleSwarm(Optimizer):
     """Global-best PSO (paper Eq. (5)) with feasibility rules or a penalty for constraints.
 
     Defaults are the paper's budget (70 particles x 2000 iterations) with Clerc's
-    constriction-equivalent constants (W = 0.7298, c1 = c2 = 1.49618).
+    constriction-equivalent constants (W = 0.7298, c1 = c2 = 1.49618) and a velocity clamp
+    of one variable range per iteration.
     """
 
     algorithm = "pso"
@@ -146,10 +147,13 @@ class ParticleSwarm(Optimizer):
         doc="Social acceleration coefficient (pull to the global best).",
     )
     velocity_clamp = param.Number(
-        default=0.2,
+        default=1.0,
         bounds=(0.0, 1.0),
         inclusive_bounds=(False, True),
-        doc="Largest speed per iteration, as a fraction of each variable's range.",
+        doc="Largest speed per iteration, as a fraction of each variable's range (1.0: at "
+        "most the whole range per step). The often-used 0.2 let the swarm settle in the "
+        "worse of the printed reading's two basins (18.8 vs 10.2 kN) in 9 of 20 seeds at "
+        "70 x 2000 (1.0: 1 of 20); on the swapped reading both find the same optimum.",
     )
     boundary = param.Selector(
         objects=["clip", "reflect", "random"],

@@ -72,7 +72,7 @@ def test_first_iteration_of_a_run_is_eq5_with_the_documented_draws():
     span = upper - lower
     problem = FunctionProblem(lambda X: (X[:, 0] - 1.0) ** 2 + (X[:, 1] - 20.0) ** 2, lower, upper)
     W, c1, c2, clamp = 0.7298, 1.49618, 1.49618, 0.2
-    run = ParticleSwarm(n_particles=3, n_iterations=1, seed=42).run(problem)
+    run = ParticleSwarm(n_particles=3, n_iterations=1, seed=42, velocity_clamp=clamp).run(problem)
     progress = next(run)
 
     rng = np.random.default_rng(42)
@@ -299,6 +299,19 @@ def test_impossible_constraint_gives_an_infeasible_result():
 
 
 # ----------------------------------------------------------------------------- the paper
+
+
+def test_printed_bounds_reach_the_better_of_two_basins():
+    """The printed reading has two basins, ~18.8 kN (kt ~ 0.76e6, ks at its lower bound) and
+    ~10.18 kN (kt at its lower bound, f at 9.8 Hz); the default swarm finds the better one."""
+    problem = SuspensionProblem.preset("printed")
+    for seed in range(4):
+        result = ParticleSwarm(n_particles=70, n_iterations=300, seed=seed).optimize(problem)
+        assert result.feasible
+        assert result.fun < 10_200.0
+        assert result.x["kt"] == pytest.approx(1e5)
+        frequency = QuarterCar.from_design(result.x).unsprung_natural_frequency
+        assert frequency == pytest.approx(9.8, abs=1e-6)
 
 
 @pytest.mark.slow
