@@ -1,4 +1,4 @@
-"""Command line: ``python -m model optimize|sweep ...``.
+"""Command line: ``python -m model optimize|sweep|paper-check ...``.
 
 Each subcommand is a :class:`Subcommand` (its name, help, a function adding its arguments
 and a function running it); :data:`SUBCOMMANDS` lists them. A new subcommand (e.g.
@@ -348,6 +348,56 @@ def run_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- paper-check
+
+
+def _add_paper_check_arguments(parser: argparse.ArgumentParser) -> None:
+    from .paper import PaperReading
+
+    reading = PaperReading.param
+    parser.add_argument(
+        "--seeds", type=_positive_int, default=3, metavar="N",
+        help="particle swarms (70 x 2000) per reading for the optimisation claims (default 3)",
+    )
+    parser.add_argument(
+        "--speed-unit", choices=reading.speed_unit.objects, default=reading.speed_unit.default,
+        help="unit of the printed bump speed 3.08 (default km/h, the reading that reproduces)",
+    )
+    parser.add_argument(
+        "--bounds", choices=reading.bounds.objects, default=reading.bounds.default,
+        help="bounds of Eq. (4): k_t/k_s labels swapped (default) or as printed",
+    )
+    parser.add_argument(
+        "--table1-half-height", type=_positive_float,
+        default=reading.table1_half_height.default, metavar="A",
+        help="bump half height (m) for Table 1 (default 0.05, which reproduces; printed 0.035)",
+    )
+    parser.add_argument("--markdown", type=Path, metavar="FILE", help="also write the table")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run_paper_check(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .paper import CLAIMS, PaperReading, check_paper
+
+    reading = PaperReading(
+        speed_unit=args.speed_unit, bounds=args.bounds, table1_half_height=args.table1_half_height
+    )
+    with tqdm(total=len(CLAIMS), unit="claim", disable=args.no_progress, file=sys.stderr) as bar:
+        def progress(done: int, _total: int, key: str) -> None:
+            bar.set_postfix_str(key)
+            bar.update(done - bar.n)
+
+        report = check_paper(reading, seeds=args.seeds, progress=progress)
+    text = report.to_markdown()
+    print(text)
+    if args.markdown is not None:
+        args.markdown.write_text(text)
+        print(f"table written to {args.markdown}")
+    return 0
+
+
 OPTIMIZE = Subcommand(
     "optimize",
     "optimise (kt, ks, cs) with the PSO, GA or DE and compare with the paper's designs",
@@ -361,13 +411,21 @@ SWEEP = Subcommand(
     run_sweep,
 )
 
-SUBCOMMANDS: tuple[Subcommand, ...] = (OPTIMIZE, SWEEP)
+PAPER_CHECK = Subcommand(
+    "paper-check",
+    "every claim of the paper re-computed by the model, with its evidence tag",
+    _add_paper_check_arguments,
+    run_paper_check,
+)
+
+SUBCOMMANDS: tuple[Subcommand, ...] = (OPTIMIZE, SWEEP, PAPER_CHECK)
 
 
 def build_parser(subcommands: Sequence[Subcommand] = SUBCOMMANDS) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m model",
-        description="Road-friendly heavy-vehicle suspension: optimisers and the paper's Table 1.",
+        description="Road-friendly heavy-vehicle suspension: optimisers, the paper's Table 1 and "
+        "the paper check.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in subcommands:

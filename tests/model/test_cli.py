@@ -1,4 +1,4 @@
-"""``python -m model optimize|sweep``: smoke tests in a subprocess with small budgets."""
+"""``python -m model optimize|sweep|paper-check``: subprocess smoke tests, small budgets."""
 
 from __future__ import annotations
 
@@ -165,3 +165,22 @@ def test_subcommand_registry_accepts_new_commands(capsys):
     assert {c.name for c in SUBCOMMANDS} >= {"optimize", "sweep"}
     with pytest.raises(SystemExit):
         build_parser().parse_args(["paper-check"])
+
+
+def test_paper_check_prints_and_writes_the_table(tmp_path):
+    markdown = tmp_path / "paper.md"
+    done = run_cli("paper-check", "--seeds", "1", "--markdown", str(markdown), "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert "reproduced under an interpretation" in done.stdout
+    assert "not reproduced" in done.stdout and "contradicted" in done.stdout
+    assert "bump speed 3.08 km/h" in done.stdout
+    text = markdown.read_text()
+    assert text in done.stdout
+    assert text.count("\n| ") == 15  # the header and the 14 claims
+
+
+def test_paper_check_under_the_printed_speed_unit():
+    done = run_cli("paper-check", "--seeds", "1", "--speed-unit", "km/s", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    row = next(line for line in done.stdout.splitlines() if "peak-to-peak BA" in line)
+    assert "**not reproduced**" in row
