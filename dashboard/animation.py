@@ -1,8 +1,10 @@
 """Animated quarter-car schematic that runs in the browser (no server needed to play it).
 
-All frames are precomputed in Python and shipped in one ``ColumnDataSource`` (``frames``);
-a ``CustomJS`` callback on a ``pn.widgets.Player`` copies frame ``i`` into the glyph sources,
-so the animation plays in a live session and in an exported static HTML file alike.
+All frames are precomputed in Python and shipped in two ``ColumnDataSource``s: ``frames``
+(one row per frame: time and the displacements) and ``coords`` (every frame's glyph
+coordinates in one flat float32 array, i.e. one binary buffer). A ``CustomJS`` callback on a
+``pn.widgets.Player`` copies frame ``i`` into the glyph sources, so the animation plays in a
+live session and in an exported static HTML file alike.
 
 Schematic: the road profile under the tyre (scrolling past at the vehicle speed, true
 horizontal scale in m), the tyre spring k_t, the wheel m_w, the suspension spring k_s and
@@ -52,17 +54,19 @@ X_RANGE = (-ROAD_HALF_WINDOW, ROAD_HALF_WINDOW)
 Y_RANGE = (GROUND_LEVEL, BODY_BOTTOM_REST + BODY_HEIGHT + 0.42)
 
 MOVING_PARTS = ("road", "tyre", "wheel", "spring", "damper", "body", "labels")
-"""Glyph sources that move; each has fixed ``x`` and per-frame ``y`` (``frames[part + '_y']``)."""
+"""Glyph sources that move; each has fixed ``x`` and per-frame ``y`` (``<part>_y``)."""
 
 # Copy frame i's y-coordinates into every moving glyph source (in place, no server round
 # trip), update the time label, and (in CURSOR_JS) move the time cursors of the time plots.
 FRAME_JS = """
 const frame_count = frames.data["t"].length;
 const i = Math.max(0, Math.min(frame_count - 1, Math.round(cb_obj.value)));
+const y = coords.data["y"];
+const stride = y.length / frame_count;
 const parts = [road, tyre, wheel, spring, damper, body, labels];
-const keys = ["road_y", "tyre_y", "wheel_y", "spring_y", "damper_y", "body_y", "labels_y"];
 for (let k = 0; k < parts.length; k++) {
-    parts[k].data["y"] = frames.data[keys[k]][i];
+    const start = i * stride + offsets[k];
+    parts[k].data["y"] = y.slice(start, start + lengths[k]);
     parts[k].change.emit();
 }
 time_label.text = "t = " + frames.data["t"][i].toFixed(2) + " s";
@@ -203,6 +207,27 @@ def _fixed_x() -> dict[str, np.ndarray]:
     }
 
 
+def part_layout() -> tuple[list[int], list[int]]:
+    """Offsets and lengths of each moving part's y-coordinates within one packed frame."""
+    lengths = [len(_fixed_x()[part]) for part in MOVING_PARTS]
+    offsets = [int(v) for v in np.concatenate([[0], np.cumsum(lengths)[:-1]])]
+    return offsets, lengths
+
+
+def pack_coordinates(frames: dict) -> np.ndarray:
+    """Every frame's y-coordinates of every moving part, concatenated (float32, 1-D).
+
+    Frame ``i`` occupies ``[i * stride, (i + 1) * stride)``, parts in
+    :data:`MOVING_PARTS` order at :func:`part_layout`'s offsets.
+    """
+    blocks = [np.asarray(frames[f"{part}_y"], dtype=np.float32) for part in MOVING_PARTS]
+    return np.concatenate(blocks, axis=1).ravel()
+
+
+def _frame_table(frames: dict) -> dict:
+    return {key: np.asarray(frames[key], dtype=float) for key in ("t", "xr", "xb", "xw")}
+
+
 def _frame_data(frames: dict, part: str, x: np.ndarray, index: int) -> dict:
     data = {"x": x, "y": np.asarray(frames[f"{part}_y"][index])}
     if part == "road":
@@ -217,13 +242,17 @@ def _frame_data(frames: dict, part: str, x: np.ndarray, index: int) -> dict:
 class QuarterCarAnimation:
     """The schematic figure, its player and the data behind them.
 
-    ``frames`` holds every frame (see :func:`animation_frames`); ``sources[part]`` the
-    currently shown coordinates of each moving part; ``player`` drives them client-side.
+    ``frame_data`` is :func:`animation_frames`' output; the browser gets it as ``frames``
+    (t, xr, xb, xw per frame) and ``coords`` (:func:`pack_coordinates`); ``sources[part]``
+    hold the currently shown coordinates of each moving part; ``player`` drives them
+    client-side.
     """
 
     figure: figure
     player: pn.widgets.Player
     frames: ColumnDataSource
+    coords: ColumnDataSource
+    frame_data: dict
     sources: dict[str, ColumnDataSource]
     time_label: Label
     speed: float
@@ -242,15 +271,16 @@ class QuarterCarAnimation:
         """Replace the frames by those of ``response``, keeping the player's position."""
         if speed is not None:
             self.speed = float(speed)
-        frames = animation_frames(
+        self.frame_data = animation_frames(
             response, self.n_frames, speed=self.speed, exaggeration=self.exaggeration
         )
-        self.frames.data = frames
+        self.frames.data = _frame_table(self.frame_data)
+        self.coords.data = {"y": pack_coordinates(self.frame_data)}
         self.show_frame(self.frame_index())
 
     def show_frame(self, index: int) -> None:
         """Set the glyph sources to frame ``index`` from Python (the browser does it on play)."""
-        frames = self.frames.data
+        frames = self.frame_data
         fixed = _fixed_x()
         for part, source in self.sources.items():
             source.data = _frame_data(frames, part, fixed[part], index)
@@ -325,7 +355,9 @@ def build_quarter_car_animation(
     player (client-side). See :func:`animation_frames` for ``speed`` and ``exaggeration``.
     """
     frames_data = animation_frames(response, n_frames, speed=speed, exaggeration=exaggeration)
-    frames = ColumnDataSource(frames_data, name="quarter_car:frames")
+    frames = ColumnDataSource(_frame_table(frames_data), name="quarter_car:frames")
+    coords = ColumnDataSource({"y": pack_coordinates(frames_data)}, name="quarter_car:coords")
+    offsets, lengths = part_layout()
     fixed = _fixed_x()
     sources = {
         part: ColumnDataSource(_frame_data(frames_data, part, fixed[part], 0),
@@ -343,7 +375,7 @@ def build_quarter_car_animation(
     if interval_ms is None:
         interval_ms = max(15, int(round(1000 * (times[-1] - times[0]) / (len(times) - 1))))
     player = pn.widgets.Player(
-        name="Animation time",
+        label="Animation time",
         start=0,
         end=len(times) - 1,
         value=0,
@@ -359,10 +391,13 @@ def build_quarter_car_animation(
                          "faster"],
     )
     player.jscallback(
-        args={"frames": frames, "time_label": time_label, **sources}, value=FRAME_JS
+        args={"frames": frames, "coords": coords, "offsets": offsets, "lengths": lengths,
+              "time_label": time_label, **sources},
+        value=FRAME_JS,
     )
     animation = QuarterCarAnimation(
-        figure=fig, player=player, frames=frames, sources=sources, time_label=time_label,
+        figure=fig, player=player, frames=frames, coords=coords, frame_data=frames_data,
+        sources=sources, time_label=time_label,
         speed=float(speed), exaggeration=float(exaggeration),
     )
     animation.link_cursors(cursors)

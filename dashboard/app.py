@@ -1,14 +1,15 @@
-"""The dashboard: ``panel serve dashboard/app.py``, or ``create_app()`` / ``DashboardApp()``
-in a notebook.
+"""The dashboard: ``panel serve dashboard/app.py``; in a notebook ``create_app()`` (the
+template) or ``dashboard.page.DashboardApp()`` (the content alone).
 
-Each browser session gets its own ``AppState`` (created in ``create_app``, never at import)
-shared by the views: the controls in the sidebar, and tabs for the time domain, the
+Each browser session gets its own ``AppState`` (created when its page is built, never at
+import) shared by the views: the controls in the sidebar, and tabs for the time domain, the
 frequency domain, the optimisation and the paper's Table 1.
 
-First paint never waits for the compiled objective: the analysis views use the exact numpy
-solvers of ``model.response``, and the numba kernel of ``model.objective`` is compiled (or
-loaded from its on-disk cache) once per server process in a background thread started after
-the first page has loaded.
+First paint: the served HTML is the template with a loading indicator, answered at once; the
+content (``dashboard.page``, which imports the model) is built right after the page has
+loaded, off the server's event loop. The analysis views use the exact numpy solvers of
+``model.response``; the numba kernel of ``model.objective`` is compiled (or loaded from its
+on-disk cache) once per server process in a background thread after the first build.
 """
 
 from __future__ import annotations
@@ -17,29 +18,11 @@ import threading
 
 import numpy as np
 import panel as pn
-import param
-
-from dashboard.controls import ControlsView
-from dashboard.frequency_view import FrequencyDomainView
-from dashboard.state import AppState
-from dashboard.time_view import TimeDomainView
-
-try:  # written in parallel; import plainly once it exists
-    from dashboard.optimisation import OptimisationView
-except ModuleNotFoundError as error:
-    if error.name != "dashboard.optimisation":
-        raise
-    OptimisationView = None
-try:
-    from dashboard.table1 import Table1View
-except ModuleNotFoundError as error:
-    if error.name != "dashboard.table1":
-        raise
-    Table1View = None
 
 TITLE = "Road-friendly suspension design"
 ACCENT = "#0b3d91"
 WARMUP_CACHE_KEY = "dashboard:numba-warmup"
+SIDEBAR_WIDTH = 350
 
 pn.extension("tabulator", notifications=True, sizing_mode="stretch_width")
 
@@ -82,81 +65,78 @@ OfflineFast = _offline_fast_design()
 SYSTEM_FONT = "system-ui, -apple-system, 'Segoe UI', Roboto, 'Helvetica Neue', sans-serif"
 
 
-def _placeholder(what: str) -> pn.pane.Markdown:
-    return pn.pane.Markdown(f"*{what} is not available in this build yet.*")
+def _offline_fast_design() -> type:
+    """Panel's Fast design without its Google web font (Open Sans).
+
+    The page must load with no external request: a classroom may have no internet, and a
+    failed font request is a console error. The class keeps the name ``Fast`` because Panel
+    resolves the design's bundled files by the lower-cased class name.
+    """
+    resources = {**pn.theme.Fast._resources, "font": {}}
+    return type("Fast", (pn.theme.Fast,), {"_resources": resources,
+                                           "__doc__": _offline_fast_design.__doc__})
 
 
-class DashboardApp(pn.viewable.Viewer):
-    """The whole page for one session: sidebar controls and the analysis tabs."""
-
-    state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
-
-    def __init__(self, **params):
-        if params.get("state") is None:
-            params["state"] = AppState()
-        super().__init__(**params)
-        state = self.state
-        self.controls = ControlsView(state=state)
-        self.time_view = TimeDomainView(state=state)
-        self.frequency_view = FrequencyDomainView(state=state)
-        self.optimisation_view = (
-            OptimisationView(state=state) if OptimisationView else _placeholder("Optimisation")
-        )
-        self.table1_view = Table1View(state=state) if Table1View else _placeholder("Table 1")
-        self.message = pn.pane.Alert(
-            state.message, alert_type="info", visible=bool(state.message),
-            sizing_mode="stretch_width", name="state_message",
-        )
-        state.param.watch(self._show_message, "message")
-        self.tabs = pn.Tabs(
-            ("Time domain", self.time_view),
-            ("Frequency domain", self.frequency_view),
-            ("Optimisation", self.optimisation_view),
-            ("Table 1", self.table1_view),
-            # ("Paper check", PaperCheckView(state=state)),  <- the paper-check tab goes here
-            sizing_mode="stretch_width",
-            dynamic=False,
-            name="main_tabs",
-        )
-
-    def _show_message(self, event) -> None:
-        self.message.object = event.new
-        self.message.visible = bool(event.new)
-
-    def add_tab(self, title: str, view) -> None:
-        """Append a tab (e.g. the paper check) after the built-in ones."""
-        self.tabs.append((title, view))
-
-    def template(self) -> pn.template.FastListTemplate:
-        """The page as a ``FastListTemplate``: controls in the sidebar, tabs in the main area."""
-        template = pn.template.FastListTemplate(
-            title=TITLE,
-            sidebar=[self.controls],
-            main=[self.message, self.tabs],
-            accent_base_color=ACCENT,
-            header_background=ACCENT,
-            sidebar_width=350,
-            main_layout=None,
-            theme_toggle=False,
-            design=OfflineFast,
-            font=SYSTEM_FONT,
-            font_url="",
-        )
-        return template
-
-    def __panel__(self):
-        return pn.Row(
-            pn.Column(self.controls, width=350),
-            pn.Column(self.message, self.tabs, sizing_mode="stretch_width"),
-            sizing_mode="stretch_width",
-        )
+OfflineFast = _offline_fast_design()
+SYSTEM_FONT = "system-ui, -apple-system, 'Segoe UI', Roboto, 'Helvetica Neue', sans-serif"
 
 
-def create_app(state: AppState | None = None) -> pn.template.FastListTemplate:
-    """A new page (template) for one session, with its own state unless one is given."""
-    app = DashboardApp(state=state)
-    pn.state.onload(warm_once_per_process)
-    return app.template()
+def _loading(text: str) -> pn.Column:
+    return pn.Column(
+        pn.indicators.LoadingSpinner(value=True, size=40, color="primary",
+                                     name="page_loading"),
+        pn.pane.Markdown(text),
+        sizing_mode="stretch_width",
+    )
+
+
+def build_page(sidebar: pn.Column, main: pn.Column, state=None):
+    """Build the session's ``DashboardApp`` and put it into ``sidebar`` and ``main``.
+
+    Returns the app, or None after showing a readable message if the build failed.
+    """
+    try:
+        from dashboard.page import DashboardApp
+
+        app = DashboardApp(state=state)
+    except Exception as error:  # never a traceback in the page
+        main[:] = [pn.pane.Alert(f"The dashboard could not be built: {error}",
+                                 alert_type="danger")]
+        sidebar[:] = []
+        return None
+    with pn.io.hold():
+        sidebar[:] = app.sidebar
+        main[:] = app.main
+    warm_once_per_process()
+    return app
+
+
+def create_app(state=None) -> pn.template.FastListTemplate:
+    """A new page (template) for one session, with its own ``AppState`` unless one is given.
+
+    When served, the content is built once the page has loaded (the template paints at
+    once with a loading indicator); without a server it is built immediately.
+    """
+    sidebar = pn.Column(_loading("Loading the controls ..."), sizing_mode="stretch_width")
+    main = pn.Column(
+        _loading("Computing the responses of the paper's designs ..."),
+        sizing_mode="stretch_width", name="main_area",
+    )
+    template = pn.template.FastListTemplate(
+        title=TITLE,
+        sidebar=[sidebar],
+        main=[main],
+        accent_base_color=ACCENT,
+        header_background=ACCENT,
+        sidebar_width=SIDEBAR_WIDTH,
+        main_layout=None,
+        theme_toggle=False,
+        design=OfflineFast,
+        font=SYSTEM_FONT,
+        font_url="",
+    )
+    pn.state.onload(lambda: build_page(sidebar, main, state), threaded=True)
+    return template
 
 
 if pn.state.served:

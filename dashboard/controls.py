@@ -125,7 +125,7 @@ class BoundSlider:
         start, end = (None if v is None else v * scale for v in soft)
         value = getattr(obj, name) * scale
         self.widget = pn.widgets.EditableFloatSlider(
-            name=spec.label,
+            label=spec.label,
             start=start if start is not None else min(0.0, value),
             end=end if end is not None else max(1.0, 2 * value),
             fixed_start=None if hard[0] is None else hard[0] * scale,
@@ -185,7 +185,7 @@ def check_road_band(road: RandomRoad, change: dict) -> None:
 def road_class_selector(road: RandomRoad, **kwargs) -> pn.widgets.Select:
     """A Select of the road's class (paper / ISO 8608 A-H / custom), linked both ways."""
     selector = pn.widgets.Select(
-        name=kwargs.pop("name", "Road roughness"),
+        label=kwargs.pop("label", "Road roughness"),
         options=ROAD_CLASS_OPTIONS,
         value=road_class_of(road),
         **kwargs,
@@ -250,7 +250,9 @@ class ControlsView(pn.viewable.Viewer):
         }
         self.preset_buttons = {}
         for label, preset in PRESET_BUTTONS.items():
-            button = pn.widgets.Button(name=label, button_type="light", sizing_mode="stretch_width")
+            button = pn.widgets.Button(
+                label=label, color="light", sizing_mode="stretch_width"
+            )
             button.on_click(lambda _event, preset=preset: self.load_preset(preset))
             self.preset_buttons[label] = button
         summary = pn.pane.Markdown(

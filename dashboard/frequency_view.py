@@ -63,10 +63,10 @@ class FrequencyDomainView(AnalysisView):
         self.bars = rms_bars(self.responses)
         self.friendliness = pn.widgets.Tabulator(
             disabled=True, sortable=False, selectable=False, show_index=True,
-            layout="fit_data_table", theme="simple", name="road_friendliness_table",
+            layout="fit_data_table", theme="simple", css_classes=["road-friendliness-table"],
             text_align="right",
         )
-        self.road_class = road_class_selector(self.state.road, name="Random road",
+        self.road_class = road_class_selector(self.state.road, label="Random road",
                                               width=260)
         self.road_text = pn.pane.Markdown(road_description(self.state.road),
                                           sizing_mode="stretch_width", margin=(22, 10, 0, 10))
@@ -104,21 +104,22 @@ class FrequencyDomainView(AnalysisView):
     def _build_layout(self):
         header = pn.Row(self.road_class, self.road_text, sizing_mode="stretch_width")
         bars = self.bars.panel()
-        bars.param.update(min_width=420, styles={"flex": "1 1 420px"})
         note = pn.pane.Markdown(
             "Dynamic load coefficient DLC = RMS(DTL) / static tyre load; road damage factor "
             "= E[(F / F_static)⁴] = 1 + 6 DLC² + 3 DLC⁴ (fourth-power law, Gaussian load).",
             styles={"font-size": "0.85em", "color": "#444"}, sizing_mode="stretch_width",
+            margin=(45, 10, 0, 10),
         )
         return pn.Column(
             self.alert,
             header,
             self.figures.panel(),
-            pn.FlexBox(
-                bars,
+            bars,
+            pn.Row(
                 pn.Column(pn.pane.Markdown("#### Road friendliness", margin=(0, 10)),
-                          self.friendliness, note, width=470),
-                flex_wrap="wrap", align_items="flex-start", sizing_mode="stretch_width",
+                          self.friendliness, width=520),
+                note,
+                sizing_mode="stretch_width",
             ),
             sizing_mode="stretch_width",
             name="Frequency domain",

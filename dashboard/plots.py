@@ -135,6 +135,17 @@ def source_name(kind: str, label: str) -> str:
     return f"{kind}:{label}"
 
 
+def _replace_data(source: ColumnDataSource, data: dict, axis: str) -> None:
+    """Put ``data`` into ``source``; if its ``axis`` column is unchanged, send only the
+    other columns to the browser (a design change never moves the time/frequency grid)."""
+    old_axis = source.data.get(axis)
+    if (old_axis is not None and set(source.data) == set(data)
+            and np.array_equal(np.asarray(old_axis), data[axis])):
+        source.data.update({key: value for key, value in data.items() if key != axis})
+    else:
+        source.data = data
+
+
 def _bokeh_grid(figures: Mapping[str, figure]):
     keys = list(figures)
     rows = [[figures[k] for k in keys[i:i + 2]] for i in range(0, len(keys), 2)]
@@ -210,7 +221,7 @@ class TimeHistoryFigures:
         The road panel is left alone (see :meth:`set_road`): it only changes with the bump.
         """
         if label in self.sources:
-            self.sources[label].data = time_history_data(response)
+            _replace_data(self.sources[label], time_history_data(response), "t")
         else:
             self._add_design(label, response)
 
@@ -230,7 +241,7 @@ class TimeHistoryFigures:
         renderers = []
         for key in ("ba", "sws", "dtl"):
             renderer = self.figures[key].line(
-                "t", key, source=source, color=color, name=f"{label}:{key}",
+                "t", key, source=source, color=color, name=f"time:{label}:{key}",
                 **_line_style(label),
             )
             renderers.append(renderer)
@@ -265,6 +276,7 @@ def _time_figure(key: str, x_range=None) -> figure:
         x_axis_label="time (s)",
         y_axis_label=axis,
         toolbar_location="right",
+        min_border_left=70,  # equal left borders line the stacked panels' time axes up
         name=f"time_figure:{key}",
         **options,
     )
@@ -297,8 +309,9 @@ def time_history_figures(responses: Mapping[str, object]) -> TimeHistoryFigures:
     )
     cursors = []
     for fig in figures.values():
+        # level "overlay": moving the cursor repaints only the overlay layer, not the lines
         cursor = Span(location=0.0, dimension="height", line_color="#c0392b",
-                      line_width=1.5, line_alpha=0.8, name="time_cursor")
+                      line_width=1.5, line_alpha=0.8, name="time_cursor", level="overlay")
         fig.add_layout(cursor)
         cursors.append(cursor)
     bundle = TimeHistoryFigures(
@@ -338,7 +351,7 @@ class FrequencyFigures:
     def set_response(self, label: str, response) -> None:
         """Show ``response`` (a ``FrequencyResponse``) as design ``label``, adding it if new."""
         if label in self.sources:
-            self.sources[label].data = psd_data(response)
+            _replace_data(self.sources[label], psd_data(response), "f")
             return
         source = ColumnDataSource(psd_data(response), name=source_name("psd", label))
         self.sources[label] = source
@@ -349,7 +362,7 @@ class FrequencyFigures:
                 continue  # the road PSD is the same for every design: draw it once
             style = ({"color": ROAD_COLOR, "line_width": 2} if key == "road"
                      else {"color": color, **_line_style(label)})
-            renderers.append(fig.line("f", key, source=source, name=f"{label}:{key}", **style))
+            renderers.append(fig.line("f", key, source=source, name=f"psd:{label}:{key}", **style))
         design_renderers = [r for r in renderers if not r.name.endswith(":road")]
         legend = self.figures["ba"].select_one({"type": Legend})
         legend.items.append(LegendItem(label=label, renderers=[design_renderers[0]]))

@@ -56,7 +56,7 @@ class TimeDomainView(AnalysisView):
         self.metrics = pn.widgets.Tabulator(
             disabled=True, sortable=False, selectable=False, show_index=True,
             layout="fit_data_table", theme="simple", sizing_mode="stretch_width",
-            name="metrics_table", text_align="right", header_align="center",
+            css_classes=["metrics-table"], header_align="center",
         )
         self._refresh_metrics()
         self._bind()
@@ -115,6 +115,7 @@ class TimeDomainView(AnalysisView):
         frame = self.metrics_frame()
         table = format_metrics_frame(frame)
         designs = [c for c in frame.columns if not c.endswith("change vs GA (%)")]
+        self.metrics.text_align = {"metric": "left", **{c: "right" for c in table.columns}}
         self.metrics.titles = {
             **{label: label for label in designs},
             **{change_column(label): "Δ vs GA" for label in designs},

@@ -66,6 +66,10 @@ class AnalysisView(pn.viewable.Viewer):
 
     state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
 
+    active = param.Boolean(default=True, doc=(
+        "Whether the view is on screen. An inactive view only notes what changed and "
+        "recomputes it when it becomes active again (the visible tab updates first)."))
+
     _input = "bump"
 
     def __init__(self, **params):
@@ -76,10 +80,12 @@ class AnalysisView(pn.viewable.Viewer):
         self._cache = ResponseCache()
         self._watchers: list[tuple[param.Parameterized, object]] = []
         self._doc = pn.state.curdoc
+        self._stale: set[str] | None = set()  # labels to recompute when shown; None = all
         self.alert = pn.pane.Alert("", alert_type="warning", visible=False,
                                    sizing_mode="stretch_width")
         self.state.param.watch(self._rebind, ["car", self._input, "problem"])
         self.state.param.watch(self._on_result, ["result"])
+        self.param.watch(self._on_active, ["active"])
 
     # ---------------------------------------------------------------- watching
     def _bind(self) -> None:
@@ -121,8 +127,22 @@ class AnalysisView(pn.viewable.Viewer):
     def design_labels(self) -> list[str]:
         return list(self.designs())
 
+    def _on_active(self, event) -> None:
+        if event.new and (self._stale is None or self._stale):
+            stale, self._stale = self._stale, set()
+            self.update(None if stale is None else sorted(stale))
+
     def update(self, labels: list[str] | None) -> None:
-        """Recompute designs ``labels`` (None: all) and redraw, showing errors in the view."""
+        """Recompute designs ``labels`` (None: all) and redraw, showing errors in the view.
+
+        While the view is inactive the labels are only remembered (see ``active``).
+        """
+        if not self.active:
+            if labels is None or self._stale is None:
+                self._stale = None
+            else:
+                self._stale.update(labels)
+            return
         with self._lock:
             try:
                 with pn.io.hold(self._doc):

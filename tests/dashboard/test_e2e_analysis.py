@@ -1,0 +1,124 @@
+"""End to end in a real Chromium: `panel serve dashboard/app.py`, driven like a visitor would.
+
+Data are read from the page's Bokeh document (sources are named, see ``dashboard.plots``);
+every wait is on a condition, never a fixed sleep.
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from playwright.sync_api import expect
+
+pytestmark = pytest.mark.browser
+
+LOAD_TIMEOUT_MS = 90_000
+UPDATE_TIMEOUT_MS = 30_000
+CURRENT_TIME_SOURCE = "time:Current design"
+
+READY_JS = """() => window.Bokeh !== undefined && Bokeh.documents.length > 0
+    && Bokeh.documents[0].get_model_by_name('time:Current design') !== null
+    && Bokeh.documents[0].get_model_by_name('quarter_car:body') !== null"""
+
+MAX_JS = "([name, column]) => Math.max(...Bokeh.documents[0].get_model_by_name(name).data[column])"
+
+CHANGED_JS = """([name, column, before]) =>
+    Math.max(...Bokeh.documents[0].get_model_by_name(name).data[column]) !== before"""
+
+BODY_Y_JS = "() => Array.from(Bokeh.documents[0].get_model_by_name('quarter_car:body').data.y)"
+
+CURSORS_JS = """() => [...Bokeh.documents[0]._all_models.values()]
+    .filter((m) => m.name === 'time_cursor').map((m) => m.location)"""
+
+
+@pytest.fixture(scope="module")
+def page(browser, dashboard_url):
+    """One page on the dashboard for this module's tests (one load, not one per test),
+    recording console errors and uncaught exceptions; each test checks none appeared."""
+    context = browser.new_context(viewport={"width": 1400, "height": 1500})
+    page = context.new_page()
+    page.errors = []
+    page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda error: page.errors.append(str(error)))
+    page.goto(dashboard_url)
+    page.wait_for_function(READY_JS, timeout=LOAD_TIMEOUT_MS)
+    yield page
+    context.close()
+
+
+def _show_time_tab(page) -> None:
+    """Bring the time-domain tab to the front (tabs are rendered only when shown)."""
+    page.get_by_text("Time domain", exact=True).first.click()
+    page.wait_for_function(READY_JS, timeout=UPDATE_TIMEOUT_MS)
+
+
+def _slider_input(page, label: str):
+    """The number box of the sidebar slider whose label starts with ``label``."""
+    return page.locator(".bk-panel-models-layout-Column", has_text=label).last.locator("input")
+
+
+def test_page_loads_without_console_errors(page, artifacts_dir):
+    assert page.title() == "Road-friendly suspension design"
+    for tab in ("Time domain", "Frequency domain", "Optimisation", "Table 1"):
+        assert page.get_by_text(tab, exact=True).first.is_visible()
+    page.screenshot(path=str(artifacts_dir / "analysis_time_domain.png"), full_page=True)
+    page.get_by_text("Frequency domain", exact=True).first.click()
+    page.wait_for_function(
+        "() => Bokeh.documents[0].get_model_by_name('psd:Current design') !== null",
+        timeout=UPDATE_TIMEOUT_MS,
+    )
+    page.get_by_text("Road friendliness").first.wait_for()
+    page.screenshot(path=str(artifacts_dir / "analysis_frequency_domain.png"), full_page=True)
+    _show_time_tab(page)
+    assert page.errors == []
+
+
+def test_typing_a_damping_changes_the_plotted_dtl(page):
+    _show_time_tab(page)
+    damping = _slider_input(page, "Damping c_s")
+    assert damping.input_value().replace(",", "") == "21053"
+    before = page.evaluate(MAX_JS, [CURRENT_TIME_SOURCE, "dtl"])
+    assert before == pytest.approx(8.49, abs=0.01)  # kN, the paper's PSO design
+    damping.fill("12000")
+    damping.press("Enter")
+    page.wait_for_function(CHANGED_JS, arg=[CURRENT_TIME_SOURCE, "dtl", before],
+                           timeout=UPDATE_TIMEOUT_MS)
+    after = page.evaluate(MAX_JS, [CURRENT_TIME_SOURCE, "dtl"])
+    assert after != pytest.approx(before, abs=1e-3)
+    # the reference designs did not move
+    ga = page.evaluate(MAX_JS, ["time:Paper GA (Sun 2007)", "dtl"])
+    assert ga == pytest.approx(15.99, abs=0.02)  # kN, NOTES.md: GA design over the bump
+    assert page.errors == []
+
+
+def test_an_impossible_value_shows_a_readable_message(page):
+    mass = _slider_input(page, "Body mass m_b")
+    mass.fill("0")
+    mass.press("Enter")
+    message = page.get_by_text("Body mass m_b (kg): ").filter(has_text="greater than 0")
+    message.first.wait_for(timeout=UPDATE_TIMEOUT_MS)
+    assert page.locator(".alert-danger", has_text="greater than 0").count() == 1
+    # the model kept its value and the box shows it again
+    expect(mass).to_have_value(re.compile(r"^4,?450$"), timeout=UPDATE_TIMEOUT_MS)
+    assert page.errors == []
+
+
+def test_the_animation_moves_the_body_and_the_time_cursor(page):
+    _show_time_tab(page)
+    body_before = page.evaluate(BODY_Y_JS)
+    assert set(page.evaluate(CURSORS_JS)) == {0}
+    player = page.locator(".bk-panel-models-widgets-Player").first
+    player.locator("button.play").click()
+    page.wait_for_function(
+        """(before) => {
+            const y = Bokeh.documents[0].get_model_by_name('quarter_car:body').data.y;
+            return Math.abs(y[0] - before[0]) > 0.01;
+        }""",
+        arg=body_before,
+        timeout=UPDATE_TIMEOUT_MS,
+    )
+    player.locator("button.pause").click()
+    cursors = page.evaluate(CURSORS_JS)
+    assert len(cursors) == 4 and len(set(cursors)) == 1 and cursors[0] > 0
+    assert page.errors == []
