@@ -107,7 +107,8 @@ def build_page(sidebar: pn.Column, main: pn.Column, state=None):
     with pn.io.hold():
         sidebar[:] = app.sidebar
         main[:] = app.main
-    warm_once_per_process()
+    if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
+        warm_once_per_process()  # served: compile the optimisers' kernel before a Run
     return app
 
 
@@ -135,7 +136,9 @@ def create_app(state=None) -> pn.template.FastListTemplate:
         font=SYSTEM_FONT,
         font_url="",
     )
-    pn.state.onload(lambda: build_page(sidebar, main, state), threaded=True)
+    # Off the event loop when the server has a thread pool (panel serve --num-threads N).
+    threaded = bool(pn.config.nthreads)
+    pn.state.onload(lambda: build_page(sidebar, main, state), threaded=threaded)
     return template
 
 

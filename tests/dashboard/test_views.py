@@ -269,3 +269,24 @@ def test_the_shown_tab_decides_which_view_recomputes():
     assert app.frequency_view.active and not app.time_view.active
     app.tabs.active = 2
     assert not app.frequency_view.active and not app.time_view.active
+
+
+def test_the_served_page_paints_before_the_model_is_imported():
+    """``dashboard.app`` itself imports no model code: the template can answer at once."""
+    import subprocess
+    import sys
+
+    code = ("import sys, dashboard.app; "
+            "print(sorted(m for m in sys.modules if m == 'model' or m.startswith('model.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_the_numba_warmup_runs_once_per_process():
+    from dashboard.app import warm_once_per_process
+
+    first = warm_once_per_process()
+    assert warm_once_per_process() is first  # cached across sessions
+    first.join(timeout=300)
+    assert not first.is_alive()
