@@ -39,6 +39,9 @@ from model.vehicle import QuarterCar
 POLL_PERIOD_MS = 100
 """How often the page takes what the run produced (ms): at most ~10 plot updates per second."""
 
+STOP_WAIT_S = 0.25
+"""How long Stop waits for the run's thread before leaving the end to the next poll (s)."""
+
 KN_PER_N = 1e-3
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
 
@@ -321,7 +324,7 @@ class SwarmFigure:
         mapper = LinearColorMapper(palette=Viridis256, low=0.0, high=1.0)
         fig = figure(
             title="Swarm in the k_s-c_s plane (colour: k_t)",
-            height=340,
+            height=370,
             sizing_mode="stretch_width",
             min_width=320,
             tools=TOOLS,
@@ -346,8 +349,8 @@ class SwarmFigure:
             legend_label="feasible",
         )
         fig.scatter(
-            "ks", "cs", source=sources["best"], marker="star", size=22, fill_color="#ff3b30",
-            line_color="#000000", line_width=1.2, legend_label="global best",
+            "ks", "cs", source=sources["best"], marker="star", size=24, fill_color="#ff3b30",
+            fill_alpha=0.35, line_color="#d00000", line_width=2.5, legend_label="global best",
         )
         fig.add_tools(
             HoverTool(
@@ -363,8 +366,10 @@ class SwarmFigure:
             ColorBar(color_mapper=mapper, title="k_t (kN/m)", width=10, label_standoff=6),
             "right",
         )
-        fig.legend.location = "top_right"
-        fig.legend.background_fill_alpha = 0.7
+        legend = fig.legend[0]
+        legend.orientation = "horizontal"
+        legend.location = "center"
+        fig.add_layout(legend, "below")
         swarm = cls(fig, sources, mapper)
         swarm.set_bounds(problem)
         return swarm
@@ -431,7 +436,14 @@ class OptimisationView(pn.viewable.Viewer):
     def _settings_panel(self, optimizer) -> pn.Column:
         main = list(MAIN_SETTINGS[optimizer.algorithm])
         advanced = [name for name in optimizer.param if name not in main and name != "name"]
-        widgets = {name: spec for name, spec in SETTING_WIDGETS.items() if name in optimizer.param}
+        # Each widget carries a CSS class "<algorithm>-<setting>" (e.g. "pso-seed"): a stable
+        # handle for browser tests and scripts, as labels repeat between PSO and GA.
+        algorithm = optimizer.algorithm
+        widgets = {
+            name: {**SETTING_WIDGETS.get(name, {}), "css_classes": [f"{algorithm}-{name}"]}
+            for name in optimizer.param
+            if name != "name"
+        }
         common = {"show_name": False, "widgets": widgets, "sizing_mode": "stretch_width"}
         return pn.Column(
             pn.Param(optimizer, parameters=main, **common),
@@ -620,10 +632,16 @@ class OptimisationView(pn.viewable.Viewer):
 
     def stop_run(self) -> None:
         """Ask the current run to stop (it ends within one iteration)."""
-        if self._run is not None:
-            self._run.stop()
-            self.stop_button.disabled = True
-            self.status_text.object = "Stopping…"
+        run = self._run
+        if run is None or not self.running:
+            return
+        run.stop()
+        self.stop_button.disabled = True
+        self.status_text.object = "Stopping…"
+        # The thread ends within one iteration (milliseconds): show the end now rather
+        # than at the next poll.
+        if run.join(STOP_WAIT_S):
+            on_page(self.flush)
 
     def join(self, timeout: float | None = None) -> bool:
         """Wait for the run's thread to end (tests and scripts); True once it has."""
@@ -676,7 +694,6 @@ class OptimisationView(pn.viewable.Viewer):
             self.status_text.object = "Failed."
             return
         result = update.result
-        self.state.result = result
         self.result_pane.object = result_markdown(result, self._run_problem)
         self.status_text.object = (
             f"Finished after {result.iterations:,} iterations, {result.n_evaluations:,} "
@@ -684,6 +701,13 @@ class OptimisationView(pn.viewable.Viewer):
             f"({STOP_REASONS.get(result.stop_reason, result.stop_reason)}): best "
             f"**{format_objective(result.fun, self._run_objective)}**."
         )
+        # Publishing the result makes the other views compute the optimum's responses
+        # (a second or so): do it on the next tick, after the page has been told the run
+        # ended, so Stop shows at once. Outside a server this runs immediately.
+        pn.state.execute(partial(self._publish_result, result), schedule=True)
+
+    def _publish_result(self, result) -> None:
+        self.state.result = result
 
     def _on_session_destroyed(self, _session_context) -> None:
         if self._run is not None:

@@ -26,7 +26,7 @@ from model.sweep import PAPER_TABLE1_HALF_HEIGHT, SweepResult, Table1Sweep
 KN_PER_N = 1e-3
 SWEEP_POLL_MS = 250
 
-HALF_HEIGHTS = {"0.035 m (as printed)": 0.035, "0.05 m (reproduces Table 1)": 0.05}
+HALF_HEIGHTS = {"0.035 m (printed)": 0.035, "0.05 m (Table 1's)": 0.05}
 
 STATISTICS = {"median over seeds": "median", "best over seeds": "minimum",
               "worst over seeds": "maximum"}
@@ -156,10 +156,10 @@ def comparison_frame(result: SweepResult) -> pd.DataFrame:
             "particles": "N_p", "iterations": "N_i", "min_kN": "ours best (kN)",
             "median_kN": "ours median (kN)", "max_kN": "ours worst (kN)",
             "paper_kN": "paper (kN)", "difference_%": "median vs paper (%)",
-            "feasible_runs": "feasible runs", "runs": "seeds",
+            "feasible_runs": "feasible runs",
         }
     )
-    return frame.round(3)
+    return frame.drop(columns=["runs"]).round(3)
 
 
 class Table1View(pn.viewable.Viewer):
@@ -200,12 +200,8 @@ class Table1View(pn.viewable.Viewer):
     def _build_widgets(self) -> None:
         self.settings = pn.Param(
             self.sweep,
-            parameters=["half_height", "n_seeds", "seed", "bounds", "particles",
-                        "iterations", "workers"],
+            parameters=["n_seeds", "seed", "bounds", "particles", "iterations", "workers"],
             widgets={
-                "half_height": {"type": pn.widgets.RadioButtonGroup, "options": HALF_HEIGHTS,
-                                "name": "Bump half height a", "color": "primary",
-                                "variant": "outline"},
                 "n_seeds": {"name": "Seeds per cell"},
                 "seed": {"type": pn.widgets.IntInput, "name": "Base seed"},
                 "bounds": {"name": "Bounds reading of Eq. (4)"},
@@ -217,13 +213,17 @@ class Table1View(pn.viewable.Viewer):
             show_name=False,
             sizing_mode="stretch_width",
         )
+        self.half_height_widget = pn.widgets.RadioButtonGroup.from_param(
+            self.sweep.param.half_height, options=HALF_HEIGHTS, label="", color="primary",
+            variant="outline", sizing_mode="stretch_width",
+        )
         self.statistic_widget = pn.widgets.RadioButtonGroup.from_param(
             self.param.statistic, options=STATISTICS, label="", sizing_mode="stretch_width",
             color="default",
         )
         self.run_button = pn.widgets.Button(label="▶ Run sweep", color="success",
                                             width=130)
-        self.stop_button = pn.widgets.Button(label="■ Stop", color="danger", width=100,
+        self.stop_button = pn.widgets.Button(label="■ Stop sweep", color="danger", width=130,
                                              disabled=True)
         self.run_button.on_click(lambda _event: self.start_sweep())
         self.stop_button.on_click(lambda _event: self.stop_sweep())
@@ -241,6 +241,8 @@ class Table1View(pn.viewable.Viewer):
     def __panel__(self) -> pn.viewable.Viewable:
         controls = pn.Column(
             pn.pane.Markdown(INTRO, margin=(0, 10)),
+            pn.pane.Markdown("**Bump half height a**", margin=(0, 10)),
+            self.half_height_widget,
             self.settings,
             self.cost_text,
             width=340,
