@@ -68,6 +68,7 @@ from bokeh.resources import INLINE
 from panel.io.model import add_to_doc
 from panel.io.resources import CDN_DIST, DIST_DIR, LOCAL_DIST, set_resource_mode
 from panel.io.save import save
+from panel.io.state import set_curdoc
 
 from dashboard.animation import quarter_car_animation
 from dashboard.frequency_view import FrequencyDomainView, format_road_friendliness
@@ -198,12 +199,18 @@ def inline_stylesheets(doc: Document) -> int:
     return replaced
 
 
-def _document_of(layout: pn.viewable.Viewable) -> Document:
-    doc = Document()
-    with set_resource_mode("inline"):
+def _render_into(doc: Document, layout: pn.viewable.Viewable) -> UIElement:
+    """Render ``layout`` as the root of ``doc``, with ``doc`` as Panel's current document.
+
+    In a served session the current document is the session's, and Panel caches stylesheet
+    models per current document: rendering or saving under it would hand the session's
+    models to the snapshot ("Models must be owned by only a single document"), so both run
+    with the snapshot's own document as the current one.
+    """
+    with set_curdoc(doc), set_resource_mode("inline"):
         root = layout.get_root(doc)
-    add_to_doc(root, doc, True)
-    return doc
+        add_to_doc(root, doc, True)
+    return root
 
 
 class _PageScanner(HTMLParser):
@@ -292,23 +299,32 @@ def compact_sources(doc: Document) -> int:
     return converted
 
 
-def offline_html(layout: pn.viewable.Viewable, title: str, *, compact: bool = True) -> str:
+def offline_html(
+    layout: pn.viewable.Viewable, title: str, *, compact: bool = True,
+    doc: Document | None = None,
+) -> str:
     """``layout`` as one self-contained HTML page that makes no network request.
 
-    ``compact`` stores the plotted data as float32 (see :func:`compact_sources`).
+    ``compact`` stores the plotted data as float32 (see :func:`compact_sources`); ``doc`` is
+    the (empty) document to render into, a new one by default.
     """
-    doc = _document_of(layout)
-    inline_stylesheets(doc)
-    if compact:
-        compact_sources(doc)
-    buffer = io.StringIO()
-    save(
-        doc,
-        buffer,
-        title=title,
-        resources=INLINE,
-        template_variables={"app_favicon": EMPTY_ICON, "apple_icon": EMPTY_ICON},
-    )
+    doc = Document() if doc is None else doc
+    root = _render_into(doc, layout)
+    try:
+        inline_stylesheets(doc)
+        if compact:
+            compact_sources(doc)
+        buffer = io.StringIO()
+        with set_curdoc(doc):
+            save(
+                doc,
+                buffer,
+                title=title,
+                resources=INLINE,
+                template_variables={"app_favicon": EMPTY_ICON, "apple_icon": EMPTY_ICON},
+            )
+    finally:
+        layout._cleanup(root)  # forget the throwaway views (a server would keep them)
     page = buffer.getvalue()
     remaining = external_references(page)
     if remaining:
@@ -615,8 +631,15 @@ def build_snapshot(state: AppState, generated: datetime | None = None) -> pn.Col
 
 
 def snapshot_html(state: AppState, generated: datetime | None = None) -> str:
-    """The snapshot of ``state`` as one offline HTML page."""
-    return offline_html(build_snapshot(state, generated), title=f"{TITLE}: snapshot")
+    """The snapshot of ``state`` as one offline HTML page.
+
+    The layout is built with its own document as Panel's current document, so that inside a
+    served session (the download button) nothing of it is attached to the session.
+    """
+    doc = Document()
+    with set_curdoc(doc):
+        layout = build_snapshot(state, generated)
+    return offline_html(layout, title=f"{TITLE}: snapshot", doc=doc)
 
 
 def snapshot_bytes(state: AppState) -> bytes:
