@@ -39,15 +39,21 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def wait_for_http(url: str, timeout: float = 60.0, process: subprocess.Popen | None = None) -> None:
-    """Poll ``url`` until it answers 200, failing early if ``process`` died."""
+def wait_for_http(
+    url: str, timeout: float = 180.0, process: subprocess.Popen | None = None
+) -> None:
+    """Poll ``url`` until it answers 200, failing early if ``process`` died.
+
+    A page can take many seconds to build on a loaded 2-core machine, so each request may
+    take up to 60 s.
+    """
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if process is not None and process.poll() is not None:
             output = process.stdout.read() if process.stdout else ""
             raise RuntimeError(f"server exited with {process.returncode}:\n{output}")
         try:
-            with urllib.request.urlopen(url, timeout=2) as response:
+            with urllib.request.urlopen(url, timeout=60) as response:
                 if response.status == 200:
                     return
         except OSError:
