@@ -602,6 +602,16 @@ def _optimisation_section(state: AppState) -> list:
     ]
 
 
+def _paper_check_section(state: AppState) -> list:
+    """The paper check's table, when the session (or the CLI) has run it."""
+    if state.paper_report is None:
+        return []
+    from dashboard.paper_view import report_table_html
+
+    return [_heading("Paper check"),
+            _html(report_table_html(state.paper_report), name="paper_check_table")]
+
+
 def build_snapshot(state: AppState, generated: datetime | None = None) -> pn.Column:
     """A fresh static layout of ``state``: parameters, metrics, plots, run, animation.
 
@@ -625,6 +635,7 @@ def build_snapshot(state: AppState, generated: datetime | None = None) -> pn.Col
         *_time_section(state, designs),
         *_frequency_section(state, designs),
         *_optimisation_section(state),
+        *_paper_check_section(state),
         sizing_mode="stretch_width",
         styles={"max-width": "1400px", "margin": "0 auto"},
     )
@@ -685,6 +696,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="iterations of --optimise (default: the PSO's, 2000)")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of --optimise (default: %(default)s, reproducible)")
+    parser.add_argument("--paper-check", action="store_true",
+                        help="run the paper check (one swarm per reading) and include it")
     return parser
 
 
@@ -707,6 +720,10 @@ def state_for(design: str, optimise: bool = False, particles: int | None = None,
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     state = state_for(args.design, args.optimise, args.particles, args.iterations, args.seed)
+    if args.paper_check:
+        from model.paper import check_paper
+
+        state.paper_report = check_paper(seeds=1)
     if state.result is not None:
         result = state.result
         print(f"optimised: {result.fun / 1e3:.3f} kN after {result.iterations} iterations "

@@ -127,7 +127,6 @@ class PaperCheckView(pn.viewable.Viewer):
     seeds = param.Integer(
         default=1, bounds=(1, 10), doc="Swarms (70 particles x 2000 iterations) per reading."
     )
-    report = param.ClassSelector(class_=PaperReport, allow_None=True, doc="The last report.")
     running = param.Boolean(default=False, doc="Whether a check is running.")
 
     def __init__(self, **params):
@@ -167,6 +166,8 @@ class PaperCheckView(pn.viewable.Viewer):
         self.seeds_input = pn.widgets.IntInput.from_param(
             self.param.seeds, name="Swarm runs per reading"
         )
+        if self.state.paper_report is not None:
+            self._show(self.state.paper_report)
 
     def _start(self, _event=None) -> None:
         if self.running:
@@ -223,11 +224,14 @@ class PaperCheckView(pn.viewable.Viewer):
         if isinstance(outcome, Exception):
             self.status.object = f"The check failed: {type(outcome).__name__}: {outcome}"
             return
-        self.report = outcome
-        counts = {tag: sum(r.tag == tag for r in outcome.results) for tag in TAG_COLORS}
+        self.state.paper_report = outcome
+        self._show(outcome)
+
+    def _show(self, report: PaperReport) -> None:
+        counts = {tag: sum(r.tag == tag for r in report.results) for tag in TAG_COLORS}
         self.status.object = "**" + ", ".join(f"{n} {tag}" for tag, n in counts.items()) + "**"
-        self.table.object = report_table_html(outcome)
-        self.comparison[:] = [comparison_layout(outcome, self.state.bump)]
+        self.table.object = report_table_html(report)
+        self.comparison[:] = [comparison_layout(report, self.state.bump)]
 
     def __panel__(self):
         return pn.Column(

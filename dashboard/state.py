@@ -5,6 +5,7 @@ from __future__ import annotations
 import param
 
 from model.ga import GeneticAlgorithm
+from model.paper import PaperReport
 from model.problem import SuspensionProblem
 from model.pso import ParticleSwarm
 from model.result import OptimizationResult
@@ -34,6 +35,9 @@ class AppState(param.Parameterized):
     ga = param.ClassSelector(class_=GeneticAlgorithm, doc="Genetic-algorithm settings.")
     result = param.ClassSelector(
         class_=OptimizationResult, allow_None=True, doc="The last finished (or stopped) run."
+    )
+    paper_report = param.ClassSelector(
+        class_=PaperReport, allow_None=True, doc="The last paper check (the Paper check tab)."
     )
     max_evaluations = param.Integer(
         default=2_000_000,

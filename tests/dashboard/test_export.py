@@ -146,6 +146,7 @@ def cli_snapshot(tmp_path_factory) -> Path:
         sys.executable, "-m", "dashboard.export", str(out), "--design", CLI_RUN["design"],
         "--optimise", "--particles", str(CLI_RUN["particles"]),
         "--iterations", str(CLI_RUN["iterations"]), "--seed", str(CLI_RUN["seed"]),
+        "--paper-check",
     ]
     completed = subprocess.run(command, cwd=REPO_ROOT, capture_output=True, text=True,
                                timeout=600)
@@ -195,6 +196,17 @@ def test_cli_file_has_title_date_version_metrics_and_the_run(cli_snapshot):
     assert re.search(r"max \|DTL\| \(kN\)</th><td[^>]*>16\.0</td>", text), "GA max|DTL|"
     assert "Last optimisation run (PSO)" in text
     assert f"{CLI_RUN['iterations']} iterations" in text
+
+
+def test_cli_file_has_the_paper_check(cli_snapshot):
+    from model.paper import CLAIMS, NOT_REPRODUCED
+
+    page = cli_snapshot.read_text(encoding="utf-8")
+    text = "\n".join(html_texts(page))
+    assert "Paper check" in text
+    for claim in CLAIMS:
+        assert f'data-claim="{claim.key}"' in text
+    assert NOT_REPRODUCED in text and "bump speed 3.08 km/h" in text
 
 
 def test_cli_file_is_offline_and_small(cli_snapshot):
