@@ -155,7 +155,7 @@ def comparison_frame(result: SweepResult) -> pd.DataFrame:
         columns={
             "particles": "N_p", "iterations": "N_i", "min_kN": "ours best (kN)",
             "median_kN": "ours median (kN)", "max_kN": "ours worst (kN)",
-            "paper_kN": "paper (kN)", "difference_%": "median vs paper (%)",
+            "paper_kN": "paper (kN)", "difference_%": "Δ median vs paper (%)",
             "feasible_runs": "feasible runs",
         }
     )

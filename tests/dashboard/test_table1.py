@@ -131,4 +131,4 @@ def test_comparison_frame_difference_against_the_paper():
     frame = comparison_frame(result)
     ours, paper = result.median()[0, 0] / 1e3, frame["paper (kN)"][0]
     assert paper == 14.45 and frame["ours median (kN)"][0] == round(ours, 3)
-    assert frame["median vs paper (%)"][0] == round(100 * (ours - paper) / paper, 3)
+    assert frame["Δ median vs paper (%)"][0] == round(100 * (ours - paper) / paper, 3)
