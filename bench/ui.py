@@ -211,22 +211,28 @@ def run_updates(page) -> tuple[int, float, float]:
     return len(times), duration, len(times) / duration
 
 
-def stop_latency(page) -> float:
+def stop_latencies(page, repeats: int) -> list[float]:
     """Seconds from the pointer press on Stop (during a long run) to Run being re-enabled."""
     page.evaluate("() => { window.__bench.byClass('pso-n_iterations').value = 25000; }")
     page.get_by_text("1,750,070 evaluations").wait_for(timeout=30_000)
-    page.get_by_role("button", name="▶ Run", exact=True).click()
-    page.wait_for_function(
-        "() => (window.__bench.column('convergence', 'iteration') || []).length > 50"
-    )
-    page.evaluate("() => { window.__stop = window.__bench.watchStop(); }")
-    page.get_by_role("button", name="■ Stop", exact=True).click()
-    return page.evaluate("() => window.__stop") / 1e3
+    latencies = []
+    for _ in range(repeats):
+        page.get_by_role("button", name="▶ Run", exact=True).click()
+        page.wait_for_function(
+            "() => (window.__bench.column('convergence', 'iteration') || []).length > 50"
+        )
+        page.wait_for_timeout(500)
+        page.evaluate("() => { window.__stop = window.__bench.watchStop(); }")
+        page.get_by_role("button", name="■ Stop", exact=True).click()
+        latencies.append(page.evaluate("() => window.__stop") / 1e3)
+        page.wait_for_timeout(1500)  # let the result reach the other views
+    return latencies
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--changes", type=int, default=20, help="slider changes to time")
+    parser.add_argument("--stops", type=int, default=5, help="Stop clicks to time")
     parser.add_argument("--app", default="dashboard/app.py")
     args = parser.parse_args()
 
@@ -243,7 +249,7 @@ def main() -> None:
             page = open_page(browser, f"http://127.0.0.1:{port}/{Path(args.app).stem}")
             latencies = slider_latencies(page, args.changes)
             updates, duration, rate = run_updates(page)
-            stop_s = stop_latency(page)
+            stops = stop_latencies(page, args.stops)
             browser.close()
     finally:
         server.terminate()
@@ -261,8 +267,9 @@ def main() -> None:
           f"{rate:5.1f} updates/s   target >= 5/s  {'OK' if rate >= 5 else 'MISSED'}")
     print(f"  reference: the same run in-process without a page {run_s:5.2f} s "
           f"(in the page {duration / run_s:4.2f} x that)")
-    print(f"Stop -> run ended on the page: {stop_s:5.2f} s   target <= 0.5 s  "
-          f"{'OK' if stop_s <= 0.5 else 'MISSED'}")
+    stop_s = statistics.median(stops)
+    print(f"Stop -> run ended on the page: median {stop_s:5.2f} s, max {max(stops):5.2f} s over "
+          f"{len(stops)} stops   target <= 0.5 s  {'OK' if stop_s <= 0.5 else 'MISSED'}")
 
 
 if __name__ == "__main__":
