@@ -83,8 +83,7 @@ SYSTEM_FONT = "system-ui, -apple-system, 'Segoe UI', Roboto, 'Helvetica Neue', s
 
 def _loading(text: str) -> pn.Column:
     return pn.Column(
-        pn.indicators.LoadingSpinner(value=True, size=40, color="primary",
-                                     name="page_loading"),
+        pn.indicators.LoadingSpinner(value=True, size=40, color="primary"),
         pn.pane.Markdown(text),
         sizing_mode="stretch_width",
     )

@@ -14,13 +14,21 @@ tyre loads in kN, PSDs in the squares of those per Hz, frequencies in Hz.
 Public functions (signatures kept stable for the export helper)::
 
     time_history_figures(responses: Mapping[str, TimeResponse]) -> TimeHistoryFigures
+        .figures {"road","ba","sws","dtl"}, .sources {label: CDS}, .cursors [Span],
+        .set_response(label, response), .set_road(response), .remove(label),
+        .panel(columns=2, panel_height=None) -> pn.Column, .layout -> bokeh gridplot
     psd_figures(responses: Mapping[str, FrequencyResponse]) -> FrequencyFigures
+        (same shape: .figures, .sources, .set_response, .remove, .panel(), .layout)
     rms_bars(responses: Mapping[str, FrequencyResponse]) -> RmsBars
-    design_metrics(car, response, f_lo=9.8, f_hi=10.2) -> dict[str, float]
+        .figures {"ba","sws","dtl"}, .source, .update(responses), .panel(), .layout
+    design_metrics(car, response, f_lo=9.8, f_hi=10.2, metrics=None) -> dict[str, float]
     metrics_frame(metrics_by_design, reference=GA_LABEL) -> pandas.DataFrame
     format_metrics_frame(frame) -> pandas.DataFrame          (strings, for display)
     road_friendliness_frame(responses: Mapping[str, FrequencyResponse]) -> pandas.DataFrame
-    design_color(label) -> str
+    design_color(label) -> str, short_label(label) -> str
+
+Design labels: ``CURRENT_LABEL``, ``GA_LABEL``, ``PSO_LABEL``, ``OPTIMUM_LABEL`` (the
+same strings as ``AppState.reference_designs()``).
 """
 
 from __future__ import annotations

@@ -74,6 +74,10 @@ def test_time_history_figures_update_sources_in_place(time_responses, cars):
     assert len(bundle.sources[plots.OPTIMUM_LABEL].data["t"]) == 0
     # the panels share one time axis
     assert len({id(fig.x_range) for fig in bundle.figures.values()}) == 1
+    # hiding a design in one panel hides it in the others (client-side)
+    ba, sws, dtl = bundle.renderers[plots.GA_LABEL]
+    (mirror,) = ba.js_property_callbacks["change:visible"]
+    assert set(mirror.args["others"]) == {sws, dtl}
 
 
 def test_psd_figures_are_log_log_in_display_units(frequency_responses):
