@@ -172,11 +172,16 @@ def _panel_grid(figures: Mapping[str, figure], columns: int = 2):
 
 # ---------------------------------------------------------------------------- time domain
 def time_history_data(response) -> dict[str, np.ndarray]:
-    """Columns ``t`` (s), ``ba`` (m/s^2), ``sws`` (mm), ``dtl`` (kN) of a ``TimeResponse``."""
+    """Columns ``t`` (s), ``ba`` (m/s^2), ``sws`` (mm), ``dtl`` (kN) of a ``TimeResponse``.
+
+    The plotted values are float32 (7 significant digits, half the bytes to the browser on
+    every design change); ``t`` stays float64.
+    """
     data = {"t": np.asarray(response.t, dtype=float)}
     for key, (_title, _axis, attribute, scale) in TIME_CHANNELS.items():
         if key != "road":
-            data[key] = np.asarray(getattr(response, attribute), dtype=float) * scale
+            values = np.asarray(getattr(response, attribute), dtype=float) * scale
+            data[key] = values.astype(np.float32)
     return data
 
 

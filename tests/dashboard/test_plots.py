@@ -44,9 +44,10 @@ def test_labels_match_the_state_reference_designs():
 def test_time_history_data_is_in_display_units(time_responses):
     response = time_responses[plots.CURRENT_LABEL]
     data = plots.time_history_data(response)
-    np.testing.assert_allclose(data["dtl"], response.dtl / 1e3)  # kN
-    np.testing.assert_allclose(data["sws"], response.sws * 1e3)  # mm
-    np.testing.assert_allclose(data["ba"], response.body_acc)
+    np.testing.assert_allclose(data["dtl"], response.dtl / 1e3, rtol=1e-6)  # kN, float32
+    np.testing.assert_allclose(data["sws"], response.sws * 1e3, rtol=1e-6)  # mm
+    np.testing.assert_allclose(data["ba"], response.body_acc, rtol=1e-6)
+    assert data["dtl"].dtype == np.float32 and data["t"].dtype == np.float64
     np.testing.assert_allclose(plots.road_history_data(response)["road"], response.road * 1e3)
     # the bump peaks at 2a = 70 mm
     assert plots.road_history_data(response)["road"].max() == pytest.approx(70.0, rel=1e-3)
@@ -62,7 +63,7 @@ def test_time_history_figures_update_sources_in_place(time_responses, cars):
     stiffer = QuarterCar(cs=40000.0).bump_response(Bump())
     bundle.set_response(plots.CURRENT_LABEL, stiffer)
     assert bundle.sources[plots.CURRENT_LABEL] is source  # same source, new data
-    np.testing.assert_allclose(source.data["dtl"], stiffer.dtl / 1e3)
+    np.testing.assert_allclose(source.data["dtl"], stiffer.dtl / 1e3, rtol=1e-6)
     assert len(bundle.figures["dtl"].renderers) == renderers_before
     # a new design adds one line per panel and a legend entry
     bundle.set_response(plots.OPTIMUM_LABEL, stiffer)

@@ -103,7 +103,7 @@ def test_changing_the_damping_changes_the_dtl_data(state, time_view):
     misses = time_view._cache.misses
     state.car.cs = 12000.0
     expected = state.car.bump_response(state.bump, *simulation_grid(state.bump)).dtl / 1e3
-    np.testing.assert_allclose(source.data["dtl"], expected, rtol=1e-12)
+    np.testing.assert_allclose(source.data["dtl"], expected, rtol=1e-6)  # float32 display
     assert np.max(np.abs(source.data["dtl"] - before)) > 0.5  # kN
     # the reference designs were not recomputed: only the current response and its metrics
     assert ga_source.data["dtl"] is ga_before
@@ -114,7 +114,7 @@ def test_changing_the_bump_recomputes_every_design(state, time_view):
     ga_source = time_view.figures.sources[plots.GA_LABEL]
     peak = max(ga_source.data["dtl"])
     state.bump.half_height = 0.07  # twice as high: the linear model doubles every load
-    assert max(ga_source.data["dtl"]) == pytest.approx(2 * peak, rel=1e-9)
+    assert max(ga_source.data["dtl"]) == pytest.approx(2 * peak, rel=1e-6)
     assert max(time_view.figures.road_source.data["road"]) == pytest.approx(140.0, rel=1e-3)
 
 
