@@ -3,7 +3,8 @@ template) or ``dashboard.page.DashboardApp()`` (the content alone).
 
 Each browser session gets its own ``AppState`` (created when its page is built, never at
 import) shared by the views: the controls in the sidebar, and tabs for the time domain, the
-frequency domain, the optimisation and the paper's Table 1.
+frequency domain, the optimisation, the paper's Table 1 and the paper check; a
+"Download snapshot" button under the controls.
 
 First paint: the served HTML is the template with a loading indicator, answered at once; the
 content (``dashboard.page``, which imports the model) is built right after the page has
@@ -50,22 +51,6 @@ def warm_once_per_process() -> threading.Thread:
 
 
 def _offline_fast_design() -> type[pn.theme.Fast]:
-    """Panel's Fast design without its Google web font (Open Sans).
-
-    The page must load with no external request: a classroom may have no internet, and a
-    failed font request is a console error. The class keeps the name ``Fast`` because Panel
-    resolves the design's bundled files by the lower-cased class name.
-    """
-    resources = {**pn.theme.Fast._resources, "font": {}}
-    return type("Fast", (pn.theme.Fast,), {"_resources": resources,
-                                           "__doc__": _offline_fast_design.__doc__})
-
-
-OfflineFast = _offline_fast_design()
-SYSTEM_FONT = "system-ui, -apple-system, 'Segoe UI', Roboto, 'Helvetica Neue', sans-serif"
-
-
-def _offline_fast_design() -> type:
     """Panel's Fast design without its Google web font (Open Sans).
 
     The page must load with no external request: a classroom may have no internet, and a

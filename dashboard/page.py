@@ -12,25 +12,13 @@ import panel as pn
 import param
 
 from dashboard.controls import ControlsView
+from dashboard.export import snapshot_download
 from dashboard.frequency_view import FrequencyDomainView
+from dashboard.optimisation import OptimisationView
+from dashboard.paper_view import PaperCheckView
 from dashboard.state import AppState
+from dashboard.table1 import Table1View
 from dashboard.time_view import TimeDomainView
-
-try:  # written in parallel; import plainly once it exists
-    from dashboard.optimisation import OptimisationView
-except ModuleNotFoundError as error:
-    if error.name != "dashboard.optimisation":
-        raise
-    OptimisationView = None
-try:
-    from dashboard.table1 import Table1View
-except ModuleNotFoundError as error:
-    if error.name != "dashboard.table1":
-        raise
-    Table1View = None
-
-def _placeholder(what: str) -> pn.pane.Markdown:
-    return pn.pane.Markdown(f"*{what} is not available in this build yet.*")
 
 
 class DashboardApp(pn.viewable.Viewer):
@@ -46,10 +34,10 @@ class DashboardApp(pn.viewable.Viewer):
         self.controls = ControlsView(state=state)
         self.time_view = TimeDomainView(state=state)
         self.frequency_view = FrequencyDomainView(state=state)
-        self.optimisation_view = (
-            OptimisationView(state=state) if OptimisationView else _placeholder("Optimisation")
-        )
-        self.table1_view = Table1View(state=state) if Table1View else _placeholder("Table 1")
+        self.optimisation_view = OptimisationView(state=state)
+        self.table1_view = Table1View(state=state)
+        self.paper_view = PaperCheckView(state=state)
+        self.download = snapshot_download(state)
         self.message = pn.pane.Alert(
             state.message, alert_type="info", visible=bool(state.message),
             sizing_mode="stretch_width", name="state_message",
@@ -60,7 +48,7 @@ class DashboardApp(pn.viewable.Viewer):
             ("Frequency domain", self.frequency_view),
             ("Optimisation", self.optimisation_view),
             ("Table 1", self.table1_view),
-            # ("Paper check", PaperCheckView(state=state)),  <- the paper-check tab goes here
+            ("Paper check", self.paper_view),
             sizing_mode="stretch_width",
             dynamic=True,  # only the visible tab is sent to the browser: a fast first paint
             name="main_tabs",
@@ -86,7 +74,7 @@ class DashboardApp(pn.viewable.Viewer):
     @property
     def sidebar(self) -> list:
         """What goes into the template's sidebar."""
-        return [self.controls]
+        return [self.controls, self.download]
 
     @property
     def main(self) -> list:

@@ -14,6 +14,7 @@ import threading
 import panel as pn
 import param
 
+from dashboard.optimisation import on_page
 from dashboard.plots import (
     GA_LABEL,
     PSO_LABEL,
@@ -21,6 +22,7 @@ from dashboard.plots import (
     time_history_figures,
 )
 from dashboard.state import AppState
+from dashboard.table1 import KN_PER_N, Table1Heatmaps, partial_result
 from model.paper import (
     CONTRADICTED,
     NOT_REPRODUCED,
@@ -31,6 +33,7 @@ from model.paper import (
     check_paper,
 )
 from model.road import RandomRoad
+from model.sweep import SweepResult, Table1Sweep
 from model.vehicle import QuarterCar
 
 OUR_BEST_LABEL = "Our best (paper check)"
@@ -67,7 +70,8 @@ def report_table_html(report: PaperReport) -> str:
     for result in report.results:
         claim = result.claim
         cells = (
-            claim.section, claim.statement, _number(claim.printed), _number(result.ours),
+            claim.section, claim.statement, claim.relation + _number(claim.printed),
+            _number(result.ours),
             claim.unit, f"<b>{html.escape(result.tag)}</b>",
             html.escape(", ".join(result.interpretations)),
             _number(result.ours_printed_text), html.escape(result.note),
@@ -119,6 +123,33 @@ def comparison_layout(report: PaperReport, bump) -> pn.Column:
     )
 
 
+def table1_caption(result: SweepResult | None) -> str:
+    """What the Table 1 heatmaps of the paper check show."""
+    if result is None:
+        return ("### Table 1: the paper's grid beside our sweep\nNo sweep in this session yet: "
+                "run it in the **Table 1** tab and our median over the seeds appears here, on "
+                "the paper's colour scale.")
+    return (
+        f"### Table 1: the paper's grid beside our sweep\nOurs: median over {result.n_seeds} "
+        f"seed(s) of the last sweep (a = {result.half_height:g} m, {result.bounds} bounds, "
+        f"{len(result.runs):,} runs). One colour scale (kN) for both maps."
+    )
+
+
+def show_table1(heatmaps: Table1Heatmaps, result: SweepResult | None) -> None:
+    """Fill ``heatmaps`` with ``result``'s medians beside the paper (empty cells if None)."""
+    if result is None:
+        result = partial_result(Table1Sweep(), [])
+    heatmaps.set_grid(result.particles, result.iterations)
+    heatmaps.show(result.median() * KN_PER_N, result.paper() * KN_PER_N,
+                  result.particles, result.iterations)
+
+
+def _labelled(label: str, widget) -> pn.Column:
+    """``widget`` under a bold label (button groups have no title of their own)."""
+    return pn.Column(pn.pane.Markdown(f"**{label}**", margin=(0, 5)), widget, width=260)
+
+
 class PaperCheckView(pn.viewable.Viewer):
     """Run the paper check under a chosen reading and show its table and comparisons."""
 
@@ -136,7 +167,7 @@ class PaperCheckView(pn.viewable.Viewer):
         self._progress = (0, 1, "")
         self._outcome: PaperReport | Exception | None = None
         self._poller = None
-        self.run_button = pn.widgets.Button(name="Run the paper check", button_type="primary")
+        self.run_button = pn.widgets.Button(label="Run the paper check", button_type="primary")
         self.run_button.on_click(self._start)
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, width=300)
         self.status = pn.pane.Markdown("", sizing_mode="stretch_width")
@@ -148,26 +179,31 @@ class PaperCheckView(pn.viewable.Viewer):
             name="paper_table",
         )
         self.comparison = pn.Column(sizing_mode="stretch_width")
-        self.settings = pn.Param(
-            self.reading,
-            parameters=["speed_unit", "bounds", "table1_half_height"],
-            widgets={
-                "speed_unit": {"type": pn.widgets.RadioButtonGroup,
-                               "name": "Bump speed 3.08 read in"},
-                "bounds": {"type": pn.widgets.RadioButtonGroup, "name": "Bounds of Eq. (4)"},
-                "table1_half_height": {"type": pn.widgets.Select,
-                                       "options": {"0.05 m (reproduces)": 0.05,
-                                                   "0.035 m (as printed)": 0.035},
-                                       "name": "Table 1 bump half height"},
-            },
-            show_name=False,
-            default_layout=pn.Row,
+        self.settings = pn.Row(
+            _labelled("Bump speed 3.08 read in", pn.widgets.RadioButtonGroup.from_param(
+                self.reading.param.speed_unit, name="")),
+            _labelled("Bounds of Eq. (4)", pn.widgets.RadioButtonGroup.from_param(
+                self.reading.param.bounds, name="")),
+            _labelled("Table 1 bump half height", pn.widgets.RadioButtonGroup.from_param(
+                self.reading.param.table1_half_height, name="",
+                options={"0.05 m": 0.05, "0.035 m (printed)": 0.035})),
         )
         self.seeds_input = pn.widgets.IntInput.from_param(
-            self.param.seeds, name="Swarm runs per reading"
+            self.param.seeds, name="Swarm runs per reading", width=160
         )
+        sweep = Table1Sweep()
+        self.table1_heatmaps = Table1Heatmaps(sweep.particles, sweep.iterations)
+        self.table1_caption = pn.pane.Markdown("", sizing_mode="stretch_width")
+        self._show_table1()
+        self.state.param.watch(lambda _event: on_page(self._show_table1), "sweep_result")
         if self.state.paper_report is not None:
             self._show(self.state.paper_report)
+
+    def _show_table1(self) -> None:
+        result = self.state.sweep_result
+        with pn.io.hold():
+            self.table1_caption.object = table1_caption(result)
+            show_table1(self.table1_heatmaps, result)
 
     def _start(self, _event=None) -> None:
         if self.running:
@@ -245,6 +281,13 @@ class PaperCheckView(pn.viewable.Viewer):
             pn.Row(self.run_button, self.progress),
             self.status,
             self.table,
+            self.table1_caption,
+            pn.Row(
+                pn.pane.Bokeh(self.table1_heatmaps.figures["ours"], sizing_mode="stretch_width"),
+                pn.pane.Bokeh(self.table1_heatmaps.figures["paper"],
+                              sizing_mode="stretch_width"),
+                sizing_mode="stretch_width",
+            ),
             self.comparison,
             sizing_mode="stretch_width",
         )

@@ -10,6 +10,7 @@ from model.problem import SuspensionProblem
 from model.pso import ParticleSwarm
 from model.result import OptimizationResult
 from model.road import Bump, RandomRoad
+from model.sweep import SweepResult
 from model.vehicle import QuarterCar
 
 REFERENCE_PRESETS = {"Paper GA (Sun 2007)": "sun2007_ga", "Paper PSO": "paper_pso"}
@@ -38,6 +39,10 @@ class AppState(param.Parameterized):
     )
     paper_report = param.ClassSelector(
         class_=PaperReport, allow_None=True, doc="The last paper check (the Paper check tab)."
+    )
+    sweep_result = param.ClassSelector(
+        class_=SweepResult, allow_None=True,
+        doc="The last finished (or stopped) Table 1 sweep (the Table 1 tab).",
     )
     max_evaluations = param.Integer(
         default=2_000_000,

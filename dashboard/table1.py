@@ -359,6 +359,7 @@ class Table1View(pn.viewable.Viewer):
             self.status_text.object = "Failed."
             return
         self.result = update.result
+        self.state.sweep_result = self.result  # the paper check tab shows it too
         self._show_grid(self.result)
         stopped = len(self.result.runs) < update.total
         self.status_text.object = (

@@ -123,6 +123,12 @@ class Claim:
     tolerance_reason: str = "half a unit of the printed precision"
     violation_is_contradiction: bool = False
 
+    @property
+    def relation(self) -> str:
+        """How ``printed`` reads in a table: ``"≤ "`` or ``"≥ "`` for a bound the paper
+        asserts, ``""`` for a printed value or optimum."""
+        return {"at_most": "≤ ", "at_least": "≥ "}.get(self.kind, "")
+
 
 @dataclass(frozen=True)
 class ClaimResult:
@@ -522,7 +528,8 @@ class PaperReport:
         for r in self.results:
             c = r.claim
             cells = (
-                c.section, c.statement, _fmt(c.printed), _fmt(r.ours), c.unit, f"**{r.tag}**",
+                c.section, c.statement, c.relation + _fmt(c.printed), _fmt(r.ours), c.unit,
+                f"**{r.tag}**",
                 ", ".join(r.interpretations), _fmt(r.ours_printed_text), r.note,
             )
             lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")

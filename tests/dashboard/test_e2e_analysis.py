@@ -60,7 +60,7 @@ def _slider_input(page, label: str):
 
 def test_page_loads_without_console_errors(page, artifacts_dir):
     assert page.title() == "Road-friendly suspension design"
-    for tab in ("Time domain", "Frequency domain", "Optimisation", "Table 1"):
+    for tab in ("Time domain", "Frequency domain", "Optimisation", "Table 1", "Paper check"):
         assert page.get_by_text(tab, exact=True).first.is_visible()
     page.screenshot(path=str(artifacts_dir / "analysis_time_domain.png"), full_page=True)
     page.get_by_text("Frequency domain", exact=True).first.click()
@@ -122,3 +122,32 @@ def test_the_animation_moves_the_body_and_the_time_cursor(page):
     cursors = page.evaluate(CURSORS_JS)
     assert len(cursors) == 4 and len(set(cursors)) == 1 and cursors[0] > 0
     assert page.errors == []
+
+
+PAPER_CHECK_TIMEOUT_MS = 300_000  # 14 claims, swarms of the paper's size, on a loaded box
+
+
+def test_the_paper_check_tab_tags_every_claim(page, artifacts_dir):
+    from dashboard.paper_view import TAG_COLORS
+    from model.paper import CLAIMS, NOT_REPRODUCED
+
+    page.get_by_text("Paper check", exact=True).first.click()
+    page.get_by_role("button", name="Run the paper check").click()
+    rows = page.locator("tr[data-claim]")
+    expect(rows).to_have_count(len(CLAIMS), timeout=PAPER_CHECK_TIMEOUT_MS)
+    rms_ba = page.locator('tr[data-claim="random_rms_ba_reduction"]')
+    expect(rms_ba).to_contain_text(NOT_REPRODUCED)
+    expect(rms_ba).to_have_css("background-color", _rgb(TAG_COLORS[NOT_REPRODUCED]))
+    # the paper's designs beside our best on the comparison plots
+    page.wait_for_function(
+        "() => Bokeh.documents[0].get_model_by_name('time:Our best (paper check)') !== null",
+        timeout=UPDATE_TIMEOUT_MS,
+    )
+    page.screenshot(path=str(artifacts_dir / "paper_check.png"), full_page=True)
+    _show_time_tab(page)
+    assert page.errors == []
+
+
+def _rgb(hex_color: str) -> str:
+    red, green, blue = (int(hex_color[i:i + 2], 16) for i in (1, 3, 5))
+    return f"rgb({red}, {green}, {blue})"

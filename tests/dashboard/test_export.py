@@ -19,7 +19,7 @@ import numpy as np
 import panel as pn
 import pytest
 from bokeh.resources import INLINE
-from conftest import REPO_ROOT, free_port, start_server, stop_server
+from conftest import REPO_ROOT
 
 from dashboard.export import (
     NotOfflineError,
@@ -371,44 +371,24 @@ def test_cli_snapshot_renders_offline_pans_and_plays(cli_snapshot, browser, arti
                               screenshot=artifacts_dir / "snapshot_offline.png")
 
 
-DOWNLOAD_APP = """
-from dashboard.app import create_app
-from dashboard.export import snapshot_download
-from dashboard.state import AppState
-
-state = AppState()
-page = create_app(state)  # the dashboard's own page (template, design, threaded build)
-page.sidebar.append(snapshot_download(state))
-page.servable()
-"""
-
-
 @pytest.mark.browser
-def test_download_button_in_a_served_session_gives_the_offline_snapshot(browser, tmp_path):
-    """The same file comes out of the "Download snapshot" button of a live dashboard session
-    (rendering there must not share the session's cached stylesheet models)."""
-    app = tmp_path / "download_app.py"
-    app.write_text(DOWNLOAD_APP)
-    port = free_port()
-    command = [sys.executable, "-m", "panel", "serve", str(app), "--address", "127.0.0.1",
-               "--port", str(port), "--allow-websocket-origin", f"127.0.0.1:{port}",
-               "--num-threads", "4"]  # as deployed: the callback runs on a worker thread
-    url = f"http://127.0.0.1:{port}/download_app"
-    server = start_server(command, url, env={"PYTHONPATH": str(REPO_ROOT)})
+def test_download_button_in_a_served_session_gives_the_offline_snapshot(
+    browser, dashboard_url, tmp_path
+):
+    """The same file comes out of the dashboard's "Download snapshot" button in a live
+    session (rendering there must not share the session's cached stylesheet models; the
+    server has worker threads, as deployed, so the callback runs off the event loop)."""
+    page = browser.new_page()
     try:
-        page = browser.new_page()
-        try:
-            page.goto(url, timeout=120_000)
-            button = page.get_by_role("button", name="Download snapshot")
-            button.wait_for(timeout=120_000)
-            with page.expect_download(timeout=120_000) as download_info:
-                button.click()
-            target = tmp_path / "downloaded.html"
-            download_info.value.save_as(target)
-        finally:
-            page.close()
+        page.goto(dashboard_url, timeout=120_000)
+        button = page.get_by_role("button", name="Download snapshot")
+        button.wait_for(timeout=120_000)
+        with page.expect_download(timeout=120_000) as download_info:
+            button.click()
+        target = tmp_path / "downloaded.html"
+        download_info.value.save_as(target)
     finally:
-        stop_server(server)
+        page.close()
     downloaded = target.read_text(encoding="utf-8")
     assert external_references(downloaded) == []
     assert target.stat().st_size <= MAX_BYTES

@@ -42,3 +42,26 @@ def test_switching_the_speed_reading_changes_the_table():
     view.wait()
     assert view.state.paper_report.by_key("bump_ptp_ba_reduction").tag == NOT_REPRODUCED
     assert "3.08 km/s" in view.table.object
+
+
+def test_table1_heatmaps_show_the_sessions_sweep_beside_the_paper():
+    from model.sweep import PAPER_TABLE1, Table1Sweep
+
+    state = AppState()
+    view = PaperCheckView(state=state)
+    ours, paper = (view.table1_heatmaps.sources[k].data for k in ("ours", "paper"))
+    assert "No sweep in this session yet" in view.table1_caption.object
+    assert len(paper["value"]) == len(PAPER_TABLE1) == 28  # the paper's full 4 x 7 grid
+    assert all(v != v for v in ours["value"])  # ours: empty (NaN) cells until a sweep
+    # the Table 1 tab publishes its sweep in the state; the paper check shows it
+    state.sweep_result = Table1Sweep(particles=[30, 70], iterations=[30, 70], n_seeds=1,
+                                     workers=1).run()
+    ours, paper = (view.table1_heatmaps.sources[k].data for k in ("ours", "paper"))
+    assert len(ours["value"]) == 4 and all(6.0 < v < 20.0 for v in ours["value"])  # kN
+    cells = zip(paper["particles"], paper["iterations"], strict=True)
+    cell = dict(zip(cells, paper["value"], strict=True))
+    assert cell[("70", "70")] == PAPER_TABLE1[(70, 70)]
+    assert "median over 1 seed(s)" in view.table1_caption.object
+    mapper = view.table1_heatmaps.mapper  # one colour scale spanning both maps
+    assert mapper.low <= min(ours["value"] + paper["value"]) <= max(
+        ours["value"] + paper["value"]) <= mapper.high
