@@ -603,13 +603,16 @@ def _optimisation_section(state: AppState) -> list:
 
 
 def _paper_check_section(state: AppState) -> list:
-    """The paper check's table, when the session (or the CLI) has run it."""
+    """The Paper check tab, when the session (or the CLI) has run it: the claim table, the
+    paper's Table 1 beside the session's sweep, the paper's designs beside our best."""
     if state.paper_report is None:
         return []
-    from dashboard.paper_view import report_table_html
+    from dashboard.paper_view import comparison_layout, report_table_html, table1_layout
 
     return [_heading("Paper check"),
-            _html(report_table_html(state.paper_report), name="paper_check_table")]
+            _html(report_table_html(state.paper_report), name="paper_check_table"),
+            table1_layout(state.sweep_result),
+            comparison_layout(state.paper_report, state.bump)]
 
 
 def build_snapshot(state: AppState, generated: datetime | None = None) -> pn.Column:

@@ -18,6 +18,7 @@ from dashboard.optimisation import on_page
 from dashboard.plots import (
     GA_LABEL,
     PSO_LABEL,
+    prefix_model_names,
     psd_figures,
     time_history_figures,
 )
@@ -37,6 +38,8 @@ from model.sweep import SweepResult, Table1Sweep
 from model.vehicle import QuarterCar
 
 OUR_BEST_LABEL = "Our best (paper check)"
+MODEL_PREFIX = "paper_check:"
+"""Prefix of the comparison plots' model names (the time and frequency tabs hold the same)."""
 
 TAG_COLORS = {
     REPRODUCED: "#d9f2e3",
@@ -114,6 +117,7 @@ def comparison_layout(report: PaperReport, bump) -> pn.Column:
     )
     road = RandomRoad()
     spectra = psd_figures({label: car.road_response(road) for label, car in designs.items()})
+    prefix_model_names([*times.figures.values(), *spectra.figures.values()], MODEL_PREFIX)
     return pn.Column(
         pn.pane.Markdown("### The paper's designs beside our best (bump a = 0.035 m)"),
         times.panel(),
@@ -136,6 +140,14 @@ def table1_caption(result: SweepResult | None) -> str:
     )
 
 
+def paper_check_heatmaps() -> Table1Heatmaps:
+    """Heatmaps for the paper's Table 1 grid, named apart from the Table 1 tab's."""
+    sweep = Table1Sweep()
+    heatmaps = Table1Heatmaps(sweep.particles, sweep.iterations)
+    prefix_model_names(heatmaps.figures.values(), MODEL_PREFIX)
+    return heatmaps
+
+
 def show_table1(heatmaps: Table1Heatmaps, result: SweepResult | None) -> None:
     """Fill ``heatmaps`` with ``result``'s medians beside the paper (empty cells if None)."""
     if result is None:
@@ -148,6 +160,23 @@ def show_table1(heatmaps: Table1Heatmaps, result: SweepResult | None) -> None:
 def _labelled(label: str, widget) -> pn.Column:
     """``widget`` under a bold label (button groups have no title of their own)."""
     return pn.Column(pn.pane.Markdown(f"**{label}**", margin=(0, 5)), widget, width=260)
+
+
+def table1_row(heatmaps: Table1Heatmaps) -> pn.Row:
+    """Our heatmap beside the paper's."""
+    return pn.Row(
+        *(pn.pane.Bokeh(heatmaps.figures[kind], sizing_mode="stretch_width")
+          for kind in ("ours", "paper")),
+        sizing_mode="stretch_width",
+    )
+
+
+def table1_layout(result: SweepResult | None) -> pn.Column:
+    """A fresh caption and pair of heatmaps for ``result`` (for the static snapshot)."""
+    heatmaps = paper_check_heatmaps()
+    show_table1(heatmaps, result)
+    return pn.Column(pn.pane.Markdown(table1_caption(result)), table1_row(heatmaps),
+                     sizing_mode="stretch_width")
 
 
 class PaperCheckView(pn.viewable.Viewer):
@@ -191,8 +220,7 @@ class PaperCheckView(pn.viewable.Viewer):
         self.seeds_input = pn.widgets.IntInput.from_param(
             self.param.seeds, name="Swarm runs per reading", width=160
         )
-        sweep = Table1Sweep()
-        self.table1_heatmaps = Table1Heatmaps(sweep.particles, sweep.iterations)
+        self.table1_heatmaps = paper_check_heatmaps()
         self.table1_caption = pn.pane.Markdown("", sizing_mode="stretch_width")
         self._show_table1()
         self.state.param.watch(lambda _event: on_page(self._show_table1), "sweep_result")
@@ -282,12 +310,7 @@ class PaperCheckView(pn.viewable.Viewer):
             self.status,
             self.table,
             self.table1_caption,
-            pn.Row(
-                pn.pane.Bokeh(self.table1_heatmaps.figures["ours"], sizing_mode="stretch_width"),
-                pn.pane.Bokeh(self.table1_heatmaps.figures["paper"],
-                              sizing_mode="stretch_width"),
-                sizing_mode="stretch_width",
-            ),
+            table1_row(self.table1_heatmaps),
             self.comparison,
             sizing_mode="stretch_width",
         )

@@ -143,6 +143,16 @@ def source_name(kind: str, label: str) -> str:
     return f"{kind}:{label}"
 
 
+def prefix_model_names(figures, prefix: str) -> None:
+    """Prefix the name of every named model of ``figures`` (a second copy of a figure set on
+    the same page, e.g. the paper check's, must not share names: BokehJS refuses to look up
+    a name held twice)."""
+    for fig in figures:
+        for model in fig.references():
+            if model.name and not model.name.startswith(prefix):
+                model.name = prefix + model.name
+
+
 def _replace_data(source: ColumnDataSource, data: dict, axis: str) -> None:
     """Put ``data`` into ``source``; if its ``axis`` column is unchanged, send only the
     other columns to the browser (a design change never moves the time/frequency grid)."""

@@ -140,7 +140,8 @@ def test_the_paper_check_tab_tags_every_claim(page, artifacts_dir):
     expect(rms_ba).to_have_css("background-color", _rgb(TAG_COLORS[NOT_REPRODUCED]))
     # the paper's designs beside our best on the comparison plots
     page.wait_for_function(
-        "() => Bokeh.documents[0].get_model_by_name('time:Our best (paper check)') !== null",
+        "() => Bokeh.documents[0]"
+        ".get_model_by_name('paper_check:time:Our best (paper check)') !== null",
         timeout=UPDATE_TIMEOUT_MS,
     )
     page.screenshot(path=str(artifacts_dir / "paper_check.png"), full_page=True)

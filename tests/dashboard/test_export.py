@@ -34,6 +34,7 @@ from dashboard.plots import GA_LABEL
 MAX_BYTES = 5_000_000
 CLI_RUN = {"design": "sun2007_ga", "particles": 12, "iterations": 15, "seed": 3}
 FIGURES_WITH_A_RUN = 4 + 4 + 3 + 1 + 2  # time histories, PSDs, RMS bars, animation, run
+PAPER_CHECK_FIGURES = 2 + 4 + 4  # Table 1 heatmaps, comparison time histories and PSDs
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -216,7 +217,7 @@ def test_cli_file_is_offline_and_small(cli_snapshot):
     size = cli_snapshot.stat().st_size
     print(f"snapshot size: {size / 1e6:.2f} MB")
     assert size <= MAX_BYTES
-    assert figure_count(page) == FIGURES_WITH_A_RUN
+    assert figure_count(page) == FIGURES_WITH_A_RUN + PAPER_CHECK_FIGURES
 
 
 def test_plain_panel_save_would_not_be_offline(tmp_path):
@@ -366,7 +367,7 @@ def check_snapshot_in_browser(browser, path: Path, expected_figures: int, screen
 @pytest.mark.browser
 def test_cli_snapshot_renders_offline_pans_and_plays(cli_snapshot, browser, artifacts_dir):
     expected = figure_count(cli_snapshot.read_text(encoding="utf-8"))
-    assert expected == FIGURES_WITH_A_RUN
+    assert expected == FIGURES_WITH_A_RUN + PAPER_CHECK_FIGURES
     check_snapshot_in_browser(browser, cli_snapshot, expected,
                               screenshot=artifacts_dir / "snapshot_offline.png")
 
