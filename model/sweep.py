@@ -95,8 +95,10 @@ def cell_seed(base_seed: int, n_particles: int, n_iterations: int, replicate: in
     return int(sequence.generate_state(1, dtype=np.uint64)[0])
 
 
-def run_cell(task: dict[str, Any]) -> SweepRun:
-    """Run one Table 1 task (a picklable dict); the worker processes' entry point."""
+def run_cell(task: dict[str, Any], should_stop: Callable[[], bool] | None = None
+             ) -> SweepRun | None:
+    """Run one Table 1 task (a picklable dict); None if ``should_stop()`` turned true
+    during the run (it is asked after every iteration; a cut-short run is no Table 1 cell)."""
     problem = SuspensionProblem.preset(task["bounds"], bump=Bump(half_height=task["half_height"]))
     swarm = ParticleSwarm(
         n_particles=task["n_particles"],
@@ -106,8 +108,11 @@ def run_cell(task: dict[str, Any]) -> SweepRun:
         **task["swarm_settings"],
     )
     cpu_started = time.process_time()
-    result = swarm.optimize(problem)
+    callback = None if should_stop is None else (lambda _progress: should_stop())
+    result = swarm.optimize(problem, callback=callback)
     cpu_time = time.process_time() - cpu_started
+    if result.stop_reason == "callback":
+        return None
     return SweepRun(
         n_particles=task["n_particles"],
         n_iterations=task["n_iterations"],
@@ -123,13 +128,30 @@ def run_cell(task: dict[str, Any]) -> SweepRun:
     )
 
 
-def _start_worker() -> None:
-    """Keep each worker's numba to one thread (parallelism is across processes) and load
-    the compiled objective before the first task, so its start-up is not in a run's time."""
+class _WorkerStop:
+    """The sweep's stop signal inside a worker process (a process-shared event, handed to
+    each worker once by the pool's initializer: tasks cannot carry it)."""
+
+    event = None
+
+    @classmethod
+    def is_set(cls) -> bool:
+        return cls.event is not None and cls.event.is_set()
+
+
+def _start_worker(stop_event=None) -> None:
+    """Keep each worker's numba to one thread (parallelism is across processes), load the
+    compiled objective before the first task, so its start-up is not in a run's time, and
+    keep the sweep's stop signal for the runs."""
     import numba
 
+    _WorkerStop.event = stop_event
     numba.set_num_threads(1)
     SuspensionProblem().evaluate([[1.997216e6, 1.23807e5, 2.1053e4]])
+
+
+def _run_cell_in_worker(task: dict[str, Any]) -> SweepRun | None:
+    return run_cell(task, should_stop=_WorkerStop.is_set)
 
 
 def _format_kn(value: float, width: int = 6) -> str:
@@ -360,7 +382,8 @@ class Table1Sweep(param.Parameterized):
         return sorted(tasks, key=lambda task: -task["n_particles"] * task["n_iterations"])
 
     def stop(self) -> None:
-        """Thread-safe: runs not yet started are dropped; the result holds the finished ones."""
+        """Thread-safe: runs in progress end after their current iteration and are dropped
+        with those not yet started; the result holds the finished ones."""
         self._stop_event.set()
 
     def run(self, progress: Callable[[int, int, SweepRun], Any] | None = None) -> SweepResult:
@@ -370,7 +393,9 @@ class Table1Sweep(param.Parameterized):
         started = time.perf_counter()
         runs: list[SweepRun] = []
 
-        def finished(run: SweepRun) -> None:
+        def finished(run: SweepRun | None) -> None:
+            if run is None:  # cut short by stop()
+                return
             runs.append(run)
             if progress is not None:
                 progress(len(runs), len(tasks), run)
@@ -379,7 +404,7 @@ class Table1Sweep(param.Parameterized):
             for task in tasks:
                 if self._stop_event.is_set():
                     break
-                finished(run_cell(task))
+                finished(run_cell(task, should_stop=self._stop_event.is_set))
         else:
             self._run_in_workers(tasks, finished)
         return SweepResult(
@@ -395,12 +420,14 @@ class Table1Sweep(param.Parameterized):
 
     def _run_in_workers(self, tasks: Sequence[dict], finished: Callable) -> None:
         context = multiprocessing.get_context(self.start_method)
+        stop_workers = context.Event()
         with concurrent.futures.ProcessPoolExecutor(
             max_workers=min(self.workers, len(tasks)),
             mp_context=context,
             initializer=_start_worker,
+            initargs=(stop_workers,),
         ) as pool:
-            pending = {pool.submit(run_cell, task) for task in tasks}
+            pending = {pool.submit(_run_cell_in_worker, task) for task in tasks}
             try:
                 while pending:
                     done, pending = concurrent.futures.wait(
@@ -411,5 +438,6 @@ class Table1Sweep(param.Parameterized):
                     if self._stop_event.is_set():
                         break
             finally:
+                stop_workers.set()  # runs still in a worker end after their iteration
                 for future in pending:
                     future.cancel()

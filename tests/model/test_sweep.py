@@ -17,6 +17,7 @@ from model.sweep import (
     PAPER_TABLE1_HALF_HEIGHT,
     Table1Sweep,
     cell_seed,
+    run_cell,
 )
 from model.vehicle import QuarterCar
 
@@ -124,6 +125,43 @@ def test_progress_and_stop():
     result = sweep.run(progress)
     assert seen == [(1, 6), (2, 6)]
     assert len(result.runs) == 2
+
+
+def test_a_run_in_progress_stops_after_its_current_iteration():
+    task = Table1Sweep(particles=[10], iterations=[500], n_seeds=1).tasks()[0]
+    asked = []
+
+    def should_stop():
+        asked.append(True)
+        return len(asked) >= 3  # asked once per iteration: stop in the third
+
+    assert run_cell(task, should_stop=should_stop) is None  # cut short: no Table 1 cell
+    assert len(asked) == 3
+    finished = run_cell(task, should_stop=lambda: False)
+    assert finished.n_evaluations == 10 * (500 + 1) and finished.feasible
+
+
+def test_worker_processes_share_the_sweeps_stop_signal():
+    """The pool's initializer hands every worker the sweep's process-shared event; a run in
+    a worker ends when it is set (what stop() does to runs already in progress)."""
+    import multiprocessing
+
+    import numba
+
+    from model.sweep import _run_cell_in_worker, _start_worker, _WorkerStop
+
+    threads = numba.get_num_threads()  # the initializer sets one thread per worker
+
+    event = multiprocessing.get_context("spawn").Event()
+    task = Table1Sweep(particles=[10], iterations=[200], n_seeds=1).tasks()[0]
+    try:
+        _start_worker(event)
+        assert _run_cell_in_worker(task) is not None
+        event.set()
+        assert _run_cell_in_worker(task) is None
+    finally:
+        _WorkerStop.event = None
+        numba.set_num_threads(threads)
 
 
 def test_bad_grids_are_rejected():
