@@ -701,6 +701,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="seed of --optimise (default: %(default)s, reproducible)")
     parser.add_argument("--paper-check", action="store_true",
                         help="run the paper check (one swarm per reading) and include it")
+    parser.add_argument("--table1", action="store_true",
+                        help="run the Table 1 sweep (one seed, a = 0.05 m, worker processes) "
+                        "for the paper check's heatmaps")
     return parser
 
 
@@ -727,6 +730,10 @@ def main(argv: list[str] | None = None) -> int:
         from model.paper import check_paper
 
         state.paper_report = check_paper(seeds=1)
+    if args.table1:
+        from model.sweep import PAPER_TABLE1_HALF_HEIGHT, Table1Sweep
+
+        state.sweep_result = Table1Sweep(n_seeds=1, half_height=PAPER_TABLE1_HALF_HEIGHT).run()
     if state.result is not None:
         result = state.result
         print(f"optimised: {result.fun / 1e3:.3f} kN after {result.iterations} iterations "

@@ -141,13 +141,14 @@ def assert_value_matches(text: str, value, key: str) -> None:
 # ----------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
 def cli_snapshot(tmp_path_factory) -> Path:
-    """``python -m dashboard.export OUT --design sun2007_ga --optimise`` (a short run)."""
+    """``python -m dashboard.export OUT --design sun2007_ga --optimise`` (a short run), with
+    the paper check and the Table 1 sweep (one seed)."""
     out = tmp_path_factory.mktemp("export") / "snapshot.html"
     command = [
         sys.executable, "-m", "dashboard.export", str(out), "--design", CLI_RUN["design"],
         "--optimise", "--particles", str(CLI_RUN["particles"]),
         "--iterations", str(CLI_RUN["iterations"]), "--seed", str(CLI_RUN["seed"]),
-        "--paper-check",
+        "--paper-check", "--table1",
     ]
     completed = subprocess.run(command, cwd=REPO_ROOT, capture_output=True, text=True,
                                timeout=600)
@@ -208,6 +209,8 @@ def test_cli_file_has_the_paper_check(cli_snapshot):
     for claim in CLAIMS:
         assert f'data-claim="{claim.key}"' in text
     assert NOT_REPRODUCED in text and "bump speed 3.08 km/h" in text
+    # our Table 1 sweep beside the paper's: 28 cells each, ours in kN near the paper's scale
+    assert "median over 1 seed(s)" in page and "28 runs" in page
 
 
 def test_cli_file_is_offline_and_small(cli_snapshot):
