@@ -187,7 +187,7 @@ class BackgroundSweep:
 
     The sweep reports each finished (N_p, N_i, seed) run through its progress callback on
     this thread; ``drain()`` hands the new ones to the page. ``stop()`` drops the runs not
-    yet started (runs already in a worker process finish first).
+    yet started and ends those in progress after their current iteration.
     """
 
     def __init__(self, sweep):

@@ -328,7 +328,7 @@ class Table1View(pn.viewable.Viewer):
         if self._task is not None:
             self._task.stop()
             self.stop_button.disabled = True
-            self.status_text.object = "Stopping: the runs already in progress finish first…"
+            self.status_text.object = "Stopping: the runs in progress end after their iteration…"
 
     def join(self, timeout: float | None = None) -> bool:
         return True if self._task is None else self._task.join(timeout)

@@ -1,9 +1,9 @@
 """Command line: ``python -m model optimize|sweep|paper-check ...``.
 
 Each subcommand is a :class:`Subcommand` (its name, help, a function adding its arguments
-and a function running it); :data:`SUBCOMMANDS` lists them. A new subcommand (e.g.
-``paper-check``) is one more entry: ``main(argv, subcommands=SUBCOMMANDS + (PAPER_CHECK,))``
-or an addition to the tuple. Values print in kN, kN/m, kN s/m and Hz; the model stays SI.
+and a function running it); :data:`SUBCOMMANDS` lists them. A new subcommand is one more
+entry: ``main(argv, subcommands=SUBCOMMANDS + (MY_COMMAND,))`` or an addition to the tuple.
+Values print in kN, kN/m, kN s/m and Hz; the model stays SI.
 """
 
 from __future__ import annotations

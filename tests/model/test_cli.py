@@ -153,18 +153,18 @@ def test_sweep_prints_table1_beside_the_paper(tmp_path):
 
 def test_subcommand_registry_accepts_new_commands(capsys):
     def add_arguments(parser):
-        parser.add_argument("--claim")
+        parser.add_argument("--mass", type=float)
 
     def run(args):
-        print(f"checked {args.claim}")
+        print(f"body bounce at {args.mass} kg")
         return 0
 
-    extra = Subcommand("paper-check", "check the paper's claims", add_arguments, run)
-    assert main(["paper-check", "--claim", "4.1"], subcommands=SUBCOMMANDS + (extra,)) == 0
-    assert "checked 4.1" in capsys.readouterr().out
-    assert {c.name for c in SUBCOMMANDS} >= {"optimize", "sweep"}
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(["paper-check"])
+    extra = Subcommand("bounce", "body bounce frequency", add_arguments, run)
+    assert main(["bounce", "--mass", "4450"], subcommands=SUBCOMMANDS + (extra,)) == 0
+    assert "body bounce at 4450.0 kg" in capsys.readouterr().out
+    assert {c.name for c in SUBCOMMANDS} == {"optimize", "sweep", "paper-check"}
+    with pytest.raises(SystemExit):  # not registered by default
+        build_parser().parse_args(["bounce"])
 
 
 def test_paper_check_prints_and_writes_the_table(tmp_path):
