@@ -81,16 +81,7 @@ class FrequencyDomainView(AnalysisView):
         return self._cache.get(key, lambda: car.road_response(road, n_freq=self.n_freq))
 
     def _refresh(self, labels: list[str] | None) -> None:
-        designs = self.designs()
-        labels = list(designs) if labels is None else labels
-        for label in list(self.responses):
-            if label not in designs:
-                del self.responses[label]
-                self.figures.remove(label)
-        for label in labels:
-            if label in designs:
-                self.responses[label] = self.response(designs[label])
-                self.figures.set_response(label, self.responses[label])
+        self._redraw_designs(labels)
         self.bars.update(self.responses)
         self.road_text.object = road_description(self.state.road)
 

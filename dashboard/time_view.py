@@ -82,16 +82,7 @@ class TimeDomainView(AnalysisView):
                                lambda: self.response(car).metrics())
 
     def _refresh(self, labels: list[str] | None) -> None:
-        designs = self.designs()
-        labels = list(designs) if labels is None else labels
-        for label in list(self.responses):
-            if label not in designs:
-                del self.responses[label]
-                self.figures.remove(label)
-        for label in labels:
-            if label in designs:
-                self.responses[label] = self.response(designs[label])
-                self.figures.set_response(label, self.responses[label])
+        designs, labels = self._redraw_designs(labels)
         if labels == list(designs):  # the bump (or masses) changed: the road too
             self.figures.set_road(self.responses[CURRENT_LABEL])
         if CURRENT_LABEL in labels:

@@ -162,5 +162,23 @@ class AnalysisView(pn.viewable.Viewer):
     def _refresh(self, labels: list[str] | None) -> None:
         raise NotImplementedError
 
+    def _redraw_designs(self, labels: list[str] | None) -> tuple[dict, list[str]]:
+        """Drop the designs no longer shown; recompute and redraw ``labels`` (None: all).
+
+        Uses the subclass's ``responses`` dict, ``response(car)`` and ``figures`` bundle;
+        returns the shown designs and the labels redrawn.
+        """
+        designs = self.designs()
+        labels = list(designs) if labels is None else labels
+        for label in list(self.responses):
+            if label not in designs:
+                del self.responses[label]
+                self.figures.remove(label)
+        for label in labels:
+            if label in designs:
+                self.responses[label] = self.response(designs[label])
+                self.figures.set_response(label, self.responses[label])
+        return designs, labels
+
     def _refresh_metrics(self) -> None:
         raise NotImplementedError

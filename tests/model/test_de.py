@@ -6,33 +6,11 @@ import threading
 
 import numpy as np
 import pytest
+from optimiser_cases import CONSTRAINED, RASTRIGIN, SPHERE, sphere, stop_from_another_thread
 
 from model.de import DifferentialEvolution, latin_hypercube
 from model.problem import FunctionProblem, SuspensionProblem
 from model.vehicle import QuarterCar
-
-
-def sphere(X):
-    return (X**2).sum(axis=1)
-
-
-def rastrigin(X):
-    return 10.0 * X.shape[1] + (X**2 - 10.0 * np.cos(2 * np.pi * X)).sum(axis=1)
-
-
-def shifted_quadratic(X):
-    return (X[:, 0] - 2.0) ** 2 + (X[:, 1] - 1.0) ** 2 + (X[:, 2] - 0.5) ** 2
-
-
-def parabola_and_line(X):
-    return np.column_stack([X[:, 0] ** 2 - X[:, 1], X[:, 0] + X[:, 1] - 2.0])
-
-
-SPHERE = FunctionProblem(sphere, [-5.0] * 3, [5.0] * 3)
-RASTRIGIN = FunctionProblem(rastrigin, [-5.12] * 3, [5.12] * 3)
-CONSTRAINED = FunctionProblem(
-    shifted_quadratic, [-3.0] * 3, [3.0] * 3, constraint=parabola_and_line
-)
 
 
 def solver_threads() -> list[threading.Thread]:
@@ -107,23 +85,7 @@ def test_callback_stop_and_no_thread_left_behind():
 
 def test_stop_from_another_thread():
     de = DifferentialEvolution(population_size=10, n_generations=100_000, seed=0)
-    reached, stopped = threading.Event(), threading.Event()
-
-    def stopper():
-        reached.wait(30)
-        de.stop()
-        stopped.set()
-
-    thread = threading.Thread(target=stopper)
-    thread.start()
-
-    def callback(progress):
-        if progress.iteration == 6:
-            reached.set()
-            stopped.wait(30)
-
-    result = de.optimize(SPHERE, callback)
-    thread.join()
+    result = stop_from_another_thread(de, SPHERE, at_iteration=6)
     assert result.iterations == 6 and result.stop_reason == "stopped"
     assert solver_threads() == []
 

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import pytest
+from optimiser_cases import (
+    CONSTRAINED,
+    CONSTRAINED_OPTIMUM,
+    RASTRIGIN,
+    ROSENBROCK,
+    SPHERE,
+    stop_from_another_thread,
+)
 
 from model.ga import (
     GeneticAlgorithm,
@@ -16,37 +22,6 @@ from model.ga import (
 )
 from model.problem import FunctionProblem, SuspensionProblem
 from model.vehicle import QuarterCar
-
-
-def sphere(X):
-    return (X**2).sum(axis=1)
-
-
-def rosenbrock(X):
-    return (100.0 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1.0 - X[:, :-1]) ** 2).sum(axis=1)
-
-
-def rastrigin(X):
-    return 10.0 * X.shape[1] + (X**2 - 10.0 * np.cos(2 * np.pi * X)).sum(axis=1)
-
-
-def shifted_quadratic(X):
-    return (X[:, 0] - 2.0) ** 2 + (X[:, 1] - 1.0) ** 2 + (X[:, 2] - 0.5) ** 2
-
-
-def parabola_and_line(X):
-    """g1 = x0^2 - x1 <= 0, g2 = x0 + x1 - 2 <= 0."""
-    return np.column_stack([X[:, 0] ** 2 - X[:, 1], X[:, 0] + X[:, 1] - 2.0])
-
-
-SPHERE = FunctionProblem(sphere, [-5.0] * 3, [5.0] * 3)
-ROSENBROCK = FunctionProblem(rosenbrock, [-2.0] * 3, [2.0] * 3)
-RASTRIGIN = FunctionProblem(rastrigin, [-5.12] * 3, [5.12] * 3)
-# Convex, KKT at (1, 1, 0.5) with multipliers (2/3, 2/3) >= 0: the constrained optimum, f = 1.
-CONSTRAINED = FunctionProblem(
-    shifted_quadratic, [-3.0] * 3, [3.0] * 3, constraint=parabola_and_line
-)
-CONSTRAINED_OPTIMUM = np.array([1.0, 1.0, 0.5])
 
 
 def test_sbx_children_keep_the_parents_mean_and_spread_with_eta():
@@ -164,23 +139,7 @@ def test_callback_and_stop():
     assert result.iterations == 3 and result.stop_reason == "callback"
 
     ga = GeneticAlgorithm(population_size=10, n_generations=10_000, seed=0)
-    reached, stopped = threading.Event(), threading.Event()
-
-    def stopper():
-        reached.wait(30)
-        ga.stop()
-        stopped.set()
-
-    thread = threading.Thread(target=stopper)
-    thread.start()
-
-    def callback(progress):
-        if progress.iteration == 4:
-            reached.set()
-            stopped.wait(30)
-
-    result = ga.optimize(SPHERE, callback)
-    thread.join()
+    result = stop_from_another_thread(ga, SPHERE, at_iteration=4)
     assert result.iterations == 4 and result.stop_reason == "stopped"
 
 

@@ -6,42 +6,19 @@ import threading
 
 import numpy as np
 import pytest
+from optimiser_cases import (
+    CONSTRAINED,
+    CONSTRAINED_OPTIMUM,
+    RASTRIGIN,
+    ROSENBROCK,
+    SPHERE,
+    sphere,
+    stop_from_another_thread,
+)
 
 from model.problem import FunctionProblem, SuspensionProblem
 from model.pso import ParticleSwarm, apply_boundary, inertia_weight, velocity_position_update
 from model.vehicle import QuarterCar
-
-
-def sphere(X):
-    return (X**2).sum(axis=1)
-
-
-def rosenbrock(X):
-    return (100.0 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1.0 - X[:, :-1]) ** 2).sum(axis=1)
-
-
-def rastrigin(X):
-    return 10.0 * X.shape[1] + (X**2 - 10.0 * np.cos(2 * np.pi * X)).sum(axis=1)
-
-
-def shifted_quadratic(X):
-    return (X[:, 0] - 2.0) ** 2 + (X[:, 1] - 1.0) ** 2 + (X[:, 2] - 0.5) ** 2
-
-
-def parabola_and_line(X):
-    """g1 = x0^2 - x1 <= 0, g2 = x0 + x1 - 2 <= 0."""
-    return np.column_stack([X[:, 0] ** 2 - X[:, 1], X[:, 0] + X[:, 1] - 2.0])
-
-
-SPHERE = FunctionProblem(sphere, [-5.0] * 3, [5.0] * 3)
-ROSENBROCK = FunctionProblem(rosenbrock, [-2.0] * 3, [2.0] * 3)
-RASTRIGIN = FunctionProblem(rastrigin, [-5.12] * 3, [5.12] * 3)
-# Convex, KKT at (1, 1, 0.5) with multipliers (2/3, 2/3) >= 0: the constrained optimum, f = 1.
-CONSTRAINED = FunctionProblem(
-    shifted_quadratic, [-3.0] * 3, [3.0] * 3, constraint=parabola_and_line
-)
-CONSTRAINED_OPTIMUM = np.array([1.0, 1.0, 0.5])
-
 
 # ----------------------------------------------------------------------------- Eq. (5)
 
@@ -214,23 +191,7 @@ def test_callback_returning_true_stops_after_that_iteration():
 
 def test_stop_from_another_thread_at_a_known_iteration():
     swarm = ParticleSwarm(n_particles=5, n_iterations=10_000, seed=0)
-    reached, stopped = threading.Event(), threading.Event()
-
-    def stopper():
-        reached.wait(30)
-        swarm.stop()
-        stopped.set()
-
-    thread = threading.Thread(target=stopper)
-    thread.start()
-
-    def callback(progress):
-        if progress.iteration == 7:
-            reached.set()
-            stopped.wait(30)
-
-    result = swarm.optimize(SPHERE, callback)
-    thread.join()
+    result = stop_from_another_thread(swarm, SPHERE, at_iteration=7)
     assert result.iterations == 7 and result.stop_reason == "stopped"
 
 
