@@ -671,8 +671,7 @@ def write_snapshot(state: AppState, path: str | Path) -> Path:
 
 def snapshot_download(state: AppState, **kwargs) -> pn.widgets.FileDownload:
     """A "Download snapshot" button: builds the snapshot of ``state`` when clicked."""
-    options = {"label": "Download snapshot", "filename": DEFAULT_FILENAME,
-               "button_type": "primary", "name": "snapshot_download",
+    options = {"label": "Download snapshot", "filename": DEFAULT_FILENAME, "color": "primary",
                "sizing_mode": "stretch_width", **kwargs}
     return pn.widgets.FileDownload(callback=lambda: io.BytesIO(snapshot_bytes(state)),
                                    **options)

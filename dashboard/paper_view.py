@@ -196,7 +196,7 @@ class PaperCheckView(pn.viewable.Viewer):
         self._progress = (0, 1, "")
         self._outcome: PaperReport | Exception | None = None
         self._poller = None
-        self.run_button = pn.widgets.Button(label="Run the paper check", button_type="primary")
+        self.run_button = pn.widgets.Button(label="Run the paper check", color="primary")
         self.run_button.on_click(self._start)
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, width=300)
         self.status = pn.pane.Markdown("", sizing_mode="stretch_width")
