@@ -8,12 +8,14 @@ Prints, measured in the page itself (``performance.now()`` around Bokeh model ev
 2. plot updates per second during a paper-scale run (PSO, 70 particles x 2000 iterations):
    stream events of the convergence source over the run (target >= 5 per s);
 3. Stop -> run ended: from the pointer press on Stop to the page re-enabling Run, i.e.
-   knowing the run has ended (target <= 0.5 s).
+   knowing the run has ended (target <= 0.5 s);
+4. page load, the first on the fresh server and then a few more: navigation to the first
+   contentful paint (the template with its loading indicator) and to the time plots drawn.
 
 Each figure is printed beside an in-process reference measured in this same process (the
 machine is shared and noisy; ratios travel better than milliseconds): the cost of one
 current-design update (bump response + metrics) for 1, the same optimisation run without a
-page for 2.
+page for 2, building a session's page content in-process for 4.
 
 Usage: ``.venv/bin/python bench/ui.py [--changes 20] [--app dashboard/app.py]``
 """
@@ -121,15 +123,17 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def start_server(app: str, port: int) -> subprocess.Popen:
+def start_server(app: str, port: int, probe: bool = True) -> subprocess.Popen:
+    """``panel serve app`` on ``port``; returns once it answers (a request that opens a
+    session unless ``probe`` is false: then only the server's liveness endpoint)."""
     command = [
         sys.executable, "-m", "panel", "serve", app, "--address", "127.0.0.1",
         "--port", str(port), "--allow-websocket-origin", f"127.0.0.1:{port}",
-        "--num-threads", "4",
+        "--num-threads", "4", "--liveness",
     ]
     process = subprocess.Popen(command, cwd=REPO_ROOT, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}/{Path(app).stem}"
+    url = f"http://127.0.0.1:{port}/" + (Path(app).stem if probe else "liveness")
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         try:
@@ -165,6 +169,47 @@ def reference_run_s() -> float:
     t0 = time.perf_counter()
     ParticleSwarm(n_particles=70, n_iterations=2000, seed=1).optimize(SuspensionProblem())
     return time.perf_counter() - t0
+
+
+def reference_build_s(repeats: int = 3) -> float:
+    """In-process median time to build one session's page content (``DashboardApp``)."""
+    from dashboard.page import DashboardApp
+
+    DashboardApp()  # imports and first-use costs are not a session's
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        DashboardApp()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+PAINT_JS = """() => {
+  const paint = performance.getEntriesByName('first-contentful-paint')[0];
+  return paint ? paint.startTime : null;
+}"""
+
+
+def page_loads(browser, url: str, loads: int) -> list[tuple[float, float]]:
+    """(first contentful paint, time plots drawn), ms from navigation start, per load."""
+    timings = []
+    for _ in range(loads):
+        context = browser.new_context(viewport={"width": 1600, "height": 1000})
+        page = context.new_page()
+        page.add_init_script(script=PAGE_HELPERS)
+        page.goto(url, timeout=120_000)
+        page.wait_for_function(
+            "() => window.Bokeh && window.__bench.byName('time:Current design') !== null",
+            timeout=120_000, polling=20,
+        )
+        # the plots' models have arrived; the next animation frame has them drawn
+        ready = page.evaluate(
+            "() => new Promise(r => requestAnimationFrame(() => r(performance.now())))"
+        )
+        paint = page.evaluate(PAINT_JS)
+        timings.append((paint, ready))
+        context.close()
+    return timings
 
 
 def open_page(browser, url: str):
@@ -233,6 +278,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--changes", type=int, default=20, help="slider changes to time")
     parser.add_argument("--stops", type=int, default=5, help="Stop clicks to time")
+    parser.add_argument("--loads", type=int, default=5, help="page loads to time")
     parser.add_argument("--app", default="dashboard/app.py")
     args = parser.parse_args()
 
@@ -240,13 +286,16 @@ def main() -> None:
 
     update_ms = reference_update_ms()
     run_s = reference_run_s()
+    build_s = reference_build_s()
     port = free_port()
-    server = start_server(args.app, port)
+    server = start_server(args.app, port, probe=False)
     try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(executable_path=CHROMIUM, headless=True,
                                                  args=CHROMIUM_ARGS)
-            page = open_page(browser, f"http://127.0.0.1:{port}/{Path(args.app).stem}")
+            url = f"http://127.0.0.1:{port}/{Path(args.app).stem}"
+            loads = page_loads(browser, url, args.loads)
+            page = open_page(browser, url)
             latencies = slider_latencies(page, args.changes)
             updates, duration, rate = run_updates(page)
             stops = stop_latencies(page, args.stops)
@@ -270,6 +319,14 @@ def main() -> None:
     stop_s = statistics.median(stops)
     print(f"Stop -> run ended on the page: median {stop_s:5.2f} s, max {max(stops):5.2f} s over "
           f"{len(stops)} stops   target <= 0.5 s  {'OK' if stop_s <= 0.5 else 'MISSED'}")
+    first_paint, first_ready = loads[0]
+    later = loads[1:] or loads
+    print(f"page load, first on the fresh server: first paint {first_paint:6.0f} ms, time plots "
+          f"drawn {first_ready:6.0f} ms")
+    print(f"page load, median of {len(later)} more      : first paint "
+          f"{statistics.median(p for p, _ in later):6.0f} ms, time plots drawn "
+          f"{statistics.median(r for _, r in later):6.0f} ms")
+    print(f"  reference: building a session's page content in-process {build_s * 1e3:6.0f} ms")
 
 
 if __name__ == "__main__":

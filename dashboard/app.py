@@ -23,6 +23,7 @@ import panel as pn
 TITLE = "Road-friendly suspension design"
 ACCENT = "#0b3d91"
 WARMUP_CACHE_KEY = "dashboard:numba-warmup"
+PRELOAD_CACHE_KEY = "dashboard:preload"
 SIDEBAR_WIDTH = 350
 
 pn.extension("tabulator", notifications=True, sizing_mode="stretch_width")
@@ -48,6 +49,22 @@ def start_warmup() -> threading.Thread:
 def warm_once_per_process() -> threading.Thread:
     """Start the warm-up the first time any session loads (cached across sessions)."""
     return pn.state.as_cached(WARMUP_CACHE_KEY, start_warmup)
+
+
+def _import_page_module() -> None:
+    import dashboard.page  # noqa: F401  (the model, numpy, scipy, numba, the views)
+
+
+def preload_once_per_process() -> threading.Thread:
+    """Import the page's modules in a daemon thread when the first session's template is
+    made: the import (about a second) then overlaps the browser loading the page's scripts
+    instead of delaying the first session's content."""
+    def start() -> threading.Thread:
+        thread = threading.Thread(target=_import_page_module, name="page-preload", daemon=True)
+        thread.start()
+        return thread
+
+    return pn.state.as_cached(PRELOAD_CACHE_KEY, start)
 
 
 def _offline_fast_design() -> type[pn.theme.Fast]:
@@ -120,6 +137,8 @@ def create_app(state=None) -> pn.template.FastListTemplate:
         font=SYSTEM_FONT,
         font_url="",
     )
+    if pn.state.served:
+        preload_once_per_process()
     # Off the event loop when the server has a thread pool (panel serve --num-threads N).
     threaded = bool(pn.config.nthreads)
     pn.state.onload(lambda: build_page(sidebar, main, state), threaded=threaded)

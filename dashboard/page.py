@@ -19,10 +19,25 @@ from dashboard.paper_view import PaperCheckView
 from dashboard.state import AppState
 from dashboard.table1 import Table1View
 from dashboard.time_view import TimeDomainView
+from dashboard.views import AnalysisView
+
+TAB_VIEWS = {
+    "Time domain": TimeDomainView,
+    "Frequency domain": FrequencyDomainView,
+    "Optimisation": OptimisationView,
+    "Table 1": Table1View,
+    "Paper check": PaperCheckView,
+}
+"""The tabs, in order, and the view each one shows."""
 
 
 class DashboardApp(pn.viewable.Viewer):
-    """The whole page for one session: sidebar controls and the analysis tabs."""
+    """The whole page for one session: sidebar controls and the analysis tabs.
+
+    A tab's view is built the first time the tab is shown (or its attribute is read, e.g.
+    ``app.optimisation_view``): a new session builds only the controls and the time-domain
+    view, which halves the work before its first plots.
+    """
 
     state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
 
@@ -32,44 +47,63 @@ class DashboardApp(pn.viewable.Viewer):
         super().__init__(**params)
         state = self.state
         self.controls = ControlsView(state=state)
-        self.time_view = TimeDomainView(state=state)
-        self.frequency_view = FrequencyDomainView(state=state)
-        self.optimisation_view = OptimisationView(state=state)
-        self.table1_view = Table1View(state=state)
-        self.paper_view = PaperCheckView(state=state)
         self.download = snapshot_download(state)
         self.message = pn.pane.Alert(
             state.message, alert_type="info", visible=bool(state.message),
             sizing_mode="stretch_width", name="state_message",
         )
         state.param.watch(self._show_message, "message")
+        self._views: dict[str, pn.viewable.Viewer] = {}
+        # The first tab is built now; the others are rendered on first show (Panel calls a
+        # lazy function when the tab needs its model).
+        first = next(iter(TAB_VIEWS))
+        self._views[first] = TAB_VIEWS[first](state=state)
+        tabs = [(first, self._views[first])] + [
+            (title, pn.param.ParamFunction(self._view_of(title), lazy=True,
+                                           loading_indicator=False, sizing_mode="stretch_width"))
+            for title in list(TAB_VIEWS)[1:]
+        ]
         self.tabs = pn.Tabs(
-            ("Time domain", self.time_view),
-            ("Frequency domain", self.frequency_view),
-            ("Optimisation", self.optimisation_view),
-            ("Table 1", self.table1_view),
-            ("Paper check", self.paper_view),
+            *tabs,
             sizing_mode="stretch_width",
             dynamic=True,  # only the visible tab is sent to the browser: a fast first paint
             name="main_tabs",
         )
-        self._analysis_tabs = {0: self.time_view, 1: self.frequency_view}
-        self.frequency_view.active = False  # the time-domain tab is shown first
         self.tabs.param.watch(self._on_tab, "active")
 
+    def view(self, title: str) -> pn.viewable.Viewer:
+        """The view of tab ``title``, built on first use (its tab shows it when rendered)."""
+        if title not in self._views:
+            view = TAB_VIEWS[title](state=self.state)
+            if isinstance(view, AnalysisView):  # an analysis view: it recomputes only when shown
+                view.active = title == self.tabs._names[self.tabs.active]
+            self._views[title] = view
+        return self._views[title]
+
+    def _view_of(self, title: str):
+        def view():
+            return self.view(title)
+
+        return view
+
+    time_view = property(lambda self: self.view("Time domain"))
+    frequency_view = property(lambda self: self.view("Frequency domain"))
+    optimisation_view = property(lambda self: self.view("Optimisation"))
+    table1_view = property(lambda self: self.view("Table 1"))
+    paper_view = property(lambda self: self.view("Paper check"))
+
     def _on_tab(self, event) -> None:
-        """Only the shown analysis view recomputes on a change; the other catches up when
-        its tab is opened."""
-        for index, view in self._analysis_tabs.items():
-            view.active = index == event.new
+        """Build the shown tab's view if rendering has not; only the shown analysis view
+        recomputes on a change, the other catches up when its tab is opened."""
+        shown = self.tabs._names[event.new]
+        self.view(shown)
+        for title, view in self._views.items():
+            if isinstance(view, AnalysisView):
+                view.active = title == shown
 
     def _show_message(self, event) -> None:
         self.message.object = event.new
         self.message.visible = bool(event.new)
-
-    def add_tab(self, title: str, view) -> None:
-        """Append a tab (e.g. the paper check) after the built-in ones."""
-        self.tabs.append((title, view))
 
     @property
     def sidebar(self) -> list:

@@ -58,6 +58,13 @@ def _slider_input(page, label: str):
     return page.locator(".bk-panel-models-layout-Column", has_text=label).last.locator("input")
 
 
+TAB_MODELS = {  # a model each tab's content sends to the browser when first shown
+    "Optimisation": "convergence",
+    "Table 1": "table1:paper",
+    "Paper check": "paper_check:table1:paper",
+}
+
+
 def test_page_loads_without_console_errors(page, artifacts_dir):
     assert page.title() == "Road-friendly suspension design"
     for tab in ("Time domain", "Frequency domain", "Optimisation", "Table 1", "Paper check"):
@@ -70,6 +77,13 @@ def test_page_loads_without_console_errors(page, artifacts_dir):
     )
     page.get_by_text("Road friendliness").first.wait_for()
     page.screenshot(path=str(artifacts_dir / "analysis_frequency_domain.png"), full_page=True)
+    for tab, model in TAB_MODELS.items():  # each tab is built when first shown
+        page.get_by_text(tab, exact=True).first.click()
+        page.wait_for_function(
+            f"() => Bokeh.documents[0].get_model_by_name('{model}') !== null",
+            timeout=UPDATE_TIMEOUT_MS,
+        )
+    page.screenshot(path=str(artifacts_dir / "table1_tab_then_paper_check.png"), full_page=True)
     _show_time_tab(page)
     assert page.errors == []
 

@@ -271,6 +271,26 @@ def test_the_shown_tab_decides_which_view_recomputes():
     assert not app.frequency_view.active and not app.time_view.active
 
 
+def test_a_tab_is_built_when_first_shown():
+    from dashboard.page import TAB_VIEWS, DashboardApp
+    from dashboard.paper_view import PaperCheckView
+
+    app = DashboardApp()
+    assert list(app._views) == ["Time domain"]  # a new session builds one view
+    assert app.tabs._names == list(TAB_VIEWS)
+    app.tabs.active = 4
+    assert list(app._views) == ["Time domain", "Paper check"]
+    assert isinstance(app.paper_view, PaperCheckView)
+    app.state.car.cs = 15000.0  # a hidden analysis view built later starts from the state
+    frequency = app.frequency_view
+    assert not frequency.active
+    app.tabs.active = 1
+    road = app.state.road
+    expected = app.state.car.road_response(road, n_freq=frequency.n_freq).psd["dtl"] * 1e-6
+    np.testing.assert_allclose(frequency.figures.sources[plots.CURRENT_LABEL].data["dtl"],
+                               expected)
+
+
 def test_the_served_page_paints_before_the_model_is_imported():
     """``dashboard.app`` itself imports no model code: the template can answer at once."""
     import subprocess
