@@ -394,6 +394,7 @@ def test_download_button_in_a_served_session_gives_the_offline_snapshot(
     finally:
         page.close()
     downloaded = target.read_text(encoding="utf-8")
+    print(f"downloaded snapshot: {target.stat().st_size / 1e6:.2f} MB")
     assert external_references(downloaded) == []
     assert target.stat().st_size <= MAX_BYTES
     assert figure_count(downloaded) == FIGURES_WITH_A_RUN - 2  # no run in this session
