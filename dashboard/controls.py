@@ -10,6 +10,7 @@ appears above the cards, never a traceback.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -67,10 +68,14 @@ ROAD_CLASS_OPTIONS = {
 }
 
 
+PARAM_PREFIX = re.compile(r"^\w+ parameter '[\w.]+' ")
+
+
 def readable_error(error: Exception) -> str:
-    """A one-line message for a rejected value (param's messages are already readable)."""
-    text = str(error).strip() or type(error).__name__
-    return text.splitlines()[0]
+    """A one-line message for a rejected value: param's own sentence without its
+    "<Type> parameter '<Class.name>'" prefix (the widget's label names the parameter)."""
+    text = (str(error).strip() or type(error).__name__).splitlines()[0]
+    return PARAM_PREFIX.sub("", text)
 
 
 def road_class_of(road: RandomRoad) -> str:
@@ -100,9 +105,12 @@ def apply_road_class(road: RandomRoad, road_class: str) -> None:
 class BoundSlider:
     """An ``EditableFloatSlider`` showing ``scale * obj.<name>``, linked both ways.
 
-    Range = the parameter's softbounds, hard limits = its bounds (both scaled); the model is
-    the judge: a rejected value (``ValueError`` from param or from ``validate(obj)``) is
-    reported through ``on_error`` and the widget returns to the model's value.
+    Range = the parameter's softbounds (scaled), widened to show the current value. The box
+    accepts any number and the model is the judge: a rejected value (``ValueError`` from
+    param, e.g. its hard bounds, or from ``validate(obj)``) is reported through ``on_error``
+    and the widget returns to the model's value and range. (Hard limits in the widget itself
+    would make the browser drop an out-of-range entry without a word.) Any accepted entry,
+    even one equal to the current value, reports ``on_success``.
     ``validate(obj, {name: value})`` may check a proposed value against the other
     parameters before it is applied.
     """
@@ -120,58 +128,65 @@ class BoundSlider:
         self._on_error, self._on_success, self._validate = on_error, on_success, validate
         parameter = obj.param[name]
         soft = parameter.softbounds or parameter.bounds or (None, None)
-        hard = parameter.bounds or (None, None)
         scale = spec.scale
-        start, end = (None if v is None else v * scale for v in soft)
+        self._soft = tuple(None if v is None else v * scale for v in soft)
+        self._syncing = False
         value = getattr(obj, name) * scale
         self.widget = pn.widgets.EditableFloatSlider(
             label=spec.label,
-            start=start if start is not None else min(0.0, value),
-            end=end if end is not None else max(1.0, 2 * value),
-            fixed_start=None if hard[0] is None else hard[0] * scale,
-            fixed_end=None if hard[1] is None else hard[1] * scale,
+            **self._range_for(value),
             step=spec.step or (parameter.step or 0.01) * scale,
             value=value,
             format=spec.format,
             sizing_mode="stretch_width",
             margin=(2, 10),
         )
-        self._extend_range(value)
         self.widget.param.watch(self._push, "value")
         obj.param.watch(self._pull, name)
 
-    def _extend_range(self, value: float) -> None:
-        if value < self.widget.start:
-            self.widget.start = value
-        if value > self.widget.end:
-            self.widget.end = value
+    def _range_for(self, value: float) -> dict[str, float]:
+        """The slider's start and end: the softbounds, widened to include ``value``."""
+        start, end = self._soft
+        start = min(0.0, value) if start is None else min(start, value)
+        end = max(1.0, 2 * value) if end is None else max(end, value)
+        return {"start": start, "end": end}
+
+    def _show(self, value: float) -> None:
+        """Show ``value`` (scaled), with the range fitted to it, without pushing it back."""
+        self._syncing = True
+        try:
+            self.widget.param.update(value=value, **self._range_for(value))
+        finally:
+            self._syncing = False
 
     def _pull(self, event) -> None:
         value = event.new * self.spec.scale
         if not math.isclose(self.widget.value, value, rel_tol=1e-12, abs_tol=1e-15):
-            self._extend_range(value)
-            self.widget.value = value
+            self._show(value)
 
     def _push(self, event) -> None:
+        if self._syncing:
+            return
         if event.new is None:
             self._revert()
             return
         value = event.new / self.spec.scale
         old = getattr(self.obj, self.name)
-        if math.isclose(value, old, rel_tol=1e-12, abs_tol=1e-15):
-            return
-        try:
-            if self._validate is not None:
-                self._validate(self.obj, {self.name: value})
-            self.obj.param.update(**{self.name: value})
-        except (ValueError, TypeError) as error:
-            self._on_error(f"{self.spec.label}: {readable_error(error)}")
-            self._revert()
-            return
+        if not math.isclose(value, old, rel_tol=1e-12, abs_tol=1e-15):
+            try:
+                if self._validate is not None:
+                    self._validate(self.obj, {self.name: value})
+                self.obj.param.update(**{self.name: value})
+            except (ValueError, TypeError) as error:
+                kept = f"{old * self.spec.scale:,.6g}"
+                self._on_error(f"{self.spec.label}: {readable_error(error)} Kept {kept}.")
+                self._revert()
+                return
+        self._show(getattr(self.obj, self.name) * self.spec.scale)  # range back to normal
         self._on_success()
 
     def _revert(self) -> None:
-        self.widget.value = getattr(self.obj, self.name) * self.spec.scale
+        self._show(getattr(self.obj, self.name) * self.spec.scale)
 
 
 def check_road_band(road: RandomRoad, change: dict) -> None:

@@ -115,6 +115,14 @@ def test_an_impossible_value_shows_a_readable_message(page):
     assert page.locator(".alert-danger", has_text="greater than 0").count() == 1
     # the model kept its value and the box shows it again
     expect(mass).to_have_value(re.compile(r"^4,?450$"), timeout=UPDATE_TIMEOUT_MS)
+    # a negative entry reaches the model too (a limit in the widget would drop it silently)
+    damping = _slider_input(page, "Damping c_s")
+    before = damping.input_value()
+    damping.fill("-500")
+    damping.press("Enter")
+    page.locator(".alert-danger", has_text="Damping c_s (N·s/m): must be at least 0").wait_for(
+        timeout=UPDATE_TIMEOUT_MS)
+    expect(damping).to_have_value(before, timeout=UPDATE_TIMEOUT_MS)
     assert page.errors == []
 
 

@@ -46,7 +46,7 @@ def test_sliders_are_generated_from_the_params(state):
     cs = controls.sliders["vehicle"]["cs"]
     assert cs.label == "Damping c_s (N·s/m)"
     assert (cs.start, cs.end) == state.car.param.cs.softbounds
-    assert cs.fixed_start == 0.0
+    assert cs.fixed_start is None  # the model judges every entry (see the next tests)
     cs.value = 15000.0
     assert state.car.cs == 15000.0
     state.car.cs = 18000.0
@@ -77,6 +77,24 @@ def test_a_rejected_value_shows_a_message_and_changes_nothing(state):
     assert "f_min < f_max" in controls.error
     controls.sliders["vehicle"]["cs"].value = 20000.0  # a good value clears the message
     assert controls.error == "" and not controls._alert.visible
+
+
+def test_a_negative_or_huge_entry_is_reported_and_the_slider_restored(state):
+    """The box takes any number; the model's bounds decide, with a message (a hard limit in
+    the widget would make the browser drop the entry silently)."""
+    controls = ControlsView(state=state)
+    cs = controls.sliders["vehicle"]["cs"]
+    cs.value = -500.0
+    assert state.car.cs == 21053.0 and cs.value == 21053.0
+    assert controls.error == (
+        "Damping c_s (N·s/m): must be at least 0.0, not -500.0. Kept 21,053."
+    )
+    assert (cs.start, cs.end) == state.car.param.cs.softbounds  # range not stretched
+    kt = controls.sliders["vehicle"]["kt"]
+    kt.value = 1e12  # accepted (no upper bound), the range widens to show it ...
+    assert state.car.kt == 1e12 and kt.end == 1e12
+    kt.value = 1997216.0  # ... and returns to the softbounds afterwards
+    assert (kt.start, kt.end) == state.car.param.kt.softbounds
 
 
 def test_presets_and_road_classes(state):
