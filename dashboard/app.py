@@ -15,6 +15,8 @@ on-disk cache) once per server process in a background thread after the first bu
 
 from __future__ import annotations
 
+import logging
+import re
 import threading
 
 import numpy as np
@@ -26,7 +28,27 @@ WARMUP_CACHE_KEY = "dashboard:numba-warmup"
 PRELOAD_CACHE_KEY = "dashboard:preload"
 SIDEBAR_WIDTH = 350
 
-pn.extension("tabulator", notifications=True, sizing_mode="stretch_width")
+PARAM_MESSAGE = re.compile(r"^\w+ parameter '(?P<owner>\w+)\.(?P<name>\w+)' ")
+
+
+def readable_exception(exception: BaseException) -> str:
+    """One line for the page: param's sentence with "ParticleSwarm.n_particles" for its
+    "Integer parameter 'ParticleSwarm.n_particles'" prefix."""
+    text = (str(exception).strip() or type(exception).__name__).splitlines()[0]
+    return PARAM_MESSAGE.sub(lambda m: f"{m['owner']}.{m['name']} ", text)
+
+
+def show_error(exception: BaseException) -> None:
+    """Panel's handler for an exception in any widget callback: a readable notification in
+    the page (never a traceback), and the full error in the server log."""
+    logging.getLogger("dashboard").error("callback failed", exc_info=exception)
+    if pn.state.notifications is not None:
+        pn.state.notifications.error(f"Rejected: {readable_exception(exception)}",
+                                     duration=10_000)
+
+
+pn.extension("tabulator", notifications=True, sizing_mode="stretch_width",
+             exception_handler=show_error)
 
 
 def warm_numerical_core() -> None:

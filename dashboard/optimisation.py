@@ -61,10 +61,17 @@ MAIN_SETTINGS = {
 """Settings shown first; every other setting of the optimiser is under 'Advanced'."""
 
 SETTING_WIDGETS = {
-    "n_particles": {"type": pn.widgets.IntInput, "name": "Particles", "start": 1},
-    "n_iterations": {"type": pn.widgets.IntInput, "name": "Iterations", "start": 1},
-    "population_size": {"type": pn.widgets.IntInput, "name": "Population size", "start": 2},
-    "n_generations": {"type": pn.widgets.IntInput, "name": "Generations", "start": 1},
+    # No start/end in the box: the browser would drop an entry outside them without a word.
+    # The optimiser's params judge it (an error is shown, see dashboard.app.show_error) and
+    # the evaluation cap bounds a run.
+    "n_particles": {"type": pn.widgets.IntInput, "name": "Particles", "start": None,
+                    "end": None},
+    "n_iterations": {"type": pn.widgets.IntInput, "name": "Iterations", "start": None,
+                     "end": None},
+    "population_size": {"type": pn.widgets.IntInput, "name": "Population size",
+                        "start": None, "end": None},
+    "n_generations": {"type": pn.widgets.IntInput, "name": "Generations", "start": None,
+                      "end": None},
     "seed": {"type": pn.widgets.LiteralInput, "name": "Seed (integer; None = fresh)"},
     "W": {"name": "Inertia weight W (constant)"},
     "c1": {"name": "c1 (pull to own best)"},

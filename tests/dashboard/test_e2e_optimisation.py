@@ -14,6 +14,7 @@ import re
 import time
 
 import pytest
+from playwright.sync_api import expect
 
 pytestmark = pytest.mark.browser
 
@@ -252,3 +253,20 @@ def test_two_sessions_run_independently(browser, dashboard_url, artifacts_dir):
     finally:
         first.close()
         second.close()
+
+
+def test_settings_outside_the_usual_range_are_taken_or_rejected_aloud(optimisation_page):
+    """Typed into the boxes: 5000 iterations (above the slider-style soft range) is taken;
+    0 particles is refused with a notification naming the setting, and the box reverts."""
+    page = optimisation_page
+    iterations = page.page.locator(".pso-n_iterations input")
+    iterations.fill("5000")
+    iterations.press("Enter")
+    page.page.get_by_text(f"{70 * 5001:,} evaluations").wait_for(timeout=30_000)
+    particles = page.page.locator(".pso-n_particles input")
+    particles.fill("0")
+    particles.press("Enter")
+    page.page.locator(".notyf__message", has_text="n_particles must be at least 1").wait_for(
+        timeout=30_000)
+    expect(particles).to_have_value("70", timeout=30_000)
+    assert page.errors == []

@@ -328,3 +328,12 @@ def test_the_numba_warmup_runs_once_per_process():
     assert warm_once_per_process() is first  # cached across sessions
     first.join(timeout=300)
     assert not first.is_alive()
+
+
+def test_a_callback_error_becomes_one_readable_line():
+    from dashboard.app import readable_exception
+
+    error = ValueError("Integer parameter 'ParticleSwarm.n_particles' must be at least 1, "
+                       "not 0.\nmore detail")
+    assert readable_exception(error) == "ParticleSwarm.n_particles must be at least 1, not 0."
+    assert readable_exception(RuntimeError()) == "RuntimeError"
