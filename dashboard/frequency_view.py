@@ -64,7 +64,7 @@ class FrequencyDomainView(AnalysisView):
         self.friendliness = pn.widgets.Tabulator(
             disabled=True, sortable=False, selectable=False, show_index=True,
             layout="fit_data_table", theme="simple", css_classes=["road-friendliness-table"],
-            text_align="right",
+            text_align="right", configuration={"columnDefaults": {"minWidth": 100}},
         )
         self.road_class = road_class_selector(self.state.road, label="Random road",
                                               width=260)

@@ -133,10 +133,13 @@ def table1_caption(result: SweepResult | None) -> str:
         return ("### Table 1: the paper's grid beside our sweep\nNo sweep in this session yet: "
                 "run it in the **Table 1** tab and our median over the seeds appears here, on "
                 "the paper's colour scale.")
+    planned = len(result.particles) * len(result.iterations) * result.n_seeds
+    runs = (f"{len(result.runs):,} runs" if len(result.runs) == planned else
+            f"stopped after {len(result.runs):,} of {planned:,} runs: empty cells were not run")
     return (
         f"### Table 1: the paper's grid beside our sweep\nOurs: median over {result.n_seeds} "
         f"seed(s) of the last sweep (a = {result.half_height:g} m, {result.bounds} bounds, "
-        f"{len(result.runs):,} runs). One colour scale (kN) for both maps."
+        f"{runs}). One colour scale (kN) for both maps."
     )
 
 
@@ -155,6 +158,10 @@ def show_table1(heatmaps: Table1Heatmaps, result: SweepResult | None) -> None:
     heatmaps.set_grid(result.particles, result.iterations)
     heatmaps.show(result.median() * KN_PER_N, result.paper() * KN_PER_N,
                   result.particles, result.iterations)
+
+
+CHOICE_STYLE = {"color": "primary", "variant": "outline"}
+"""The reading switches: the chosen option filled, as on the Table 1 tab."""
 
 
 def _labelled(label: str, widget) -> pn.Column:
@@ -210,11 +217,11 @@ class PaperCheckView(pn.viewable.Viewer):
         self.comparison = pn.Column(sizing_mode="stretch_width")
         self.settings = pn.Row(
             _labelled("Bump speed 3.08 read in", pn.widgets.RadioButtonGroup.from_param(
-                self.reading.param.speed_unit, name="")),
+                self.reading.param.speed_unit, name="", **CHOICE_STYLE)),
             _labelled("Bounds of Eq. (4)", pn.widgets.RadioButtonGroup.from_param(
-                self.reading.param.bounds, name="")),
+                self.reading.param.bounds, name="", **CHOICE_STYLE)),
             _labelled("Table 1 bump half height", pn.widgets.RadioButtonGroup.from_param(
-                self.reading.param.table1_half_height, name="",
+                self.reading.param.table1_half_height, name="", **CHOICE_STYLE,
                 options={"0.05 m": 0.05, "0.035 m (printed)": 0.035})),
         )
         self.seeds_input = pn.widgets.IntInput.from_param(

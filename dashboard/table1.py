@@ -236,6 +236,7 @@ class Table1View(pn.viewable.Viewer):
         self.table = pn.widgets.Tabulator(
             pd.DataFrame(), disabled=True, show_index=False, sizing_mode="stretch_width",
             height=320, layout="fit_data_stretch",
+            configuration={"columnDefaults": {"headerWordWrap": True}},
         )
 
     def __panel__(self) -> pn.viewable.Viewable:

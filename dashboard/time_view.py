@@ -57,6 +57,8 @@ class TimeDomainView(AnalysisView):
             disabled=True, sortable=False, selectable=False, show_index=True,
             layout="fit_data_table", theme="simple", sizing_mode="stretch_width",
             css_classes=["metrics-table"], header_align="center",
+            # widths follow the first data; later values (e.g. "+65,445.5 %") must still fit
+            configuration={"columnDefaults": {"minWidth": 100}},
         )
         self._refresh_metrics()
         self._bind()

@@ -1,5 +1,7 @@
 """The Paper check tab, without a browser."""
 
+import dataclasses
+
 import pytest
 
 from dashboard.paper_view import OUR_BEST_LABEL, TAG_COLORS, PaperCheckView, comparison_designs
@@ -62,6 +64,11 @@ def test_table1_heatmaps_show_the_sessions_sweep_beside_the_paper():
     cell = dict(zip(cells, paper["value"], strict=True))
     assert cell[("70", "70")] == PAPER_TABLE1[(70, 70)]
     assert "median over 1 seed(s)" in view.table1_caption.object
+    assert "4 runs)" in view.table1_caption.object
     mapper = view.table1_heatmaps.mapper  # one colour scale spanning both maps
     assert mapper.low <= min(ours["value"] + paper["value"]) <= max(
         ours["value"] + paper["value"]) <= mapper.high
+    # a stopped sweep says so
+    state.sweep_result = dataclasses.replace(state.sweep_result,
+                                             runs=state.sweep_result.runs[:1])  # a stopped one
+    assert "stopped after 1 of 4 runs" in view.table1_caption.object
