@@ -41,25 +41,43 @@ class Subcommand:
     run: Callable[[argparse.Namespace], int]
 
 
+def _number(text: str, kind: type, what: str):
+    try:
+        return kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be {what}, not {text!r}") from None
+
+
 def _positive_int(text: str) -> int:
-    value = int(text)
+    value = _number(text, int, "an integer >= 1")
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be an integer >= 1, not {text}")
     return value
 
 
 def _non_negative_int(text: str) -> int:
-    value = int(text)
+    value = _number(text, int, "an integer >= 0")
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be an integer >= 0, not {text}")
     return value
 
 
 def _positive_float(text: str) -> float:
-    value = float(text)
+    value = _number(text, float, "a positive number")
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
     return value
+
+
+def _output_file(text: str) -> Path:
+    """A file to write after the run: its folder must exist, so a long run is not lost."""
+    path = Path(text)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"folder {str(folder)!r} does not exist")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
+    return path
 
 
 def _add_problem_arguments(parser: argparse.ArgumentParser) -> None:
@@ -117,7 +135,8 @@ def _add_optimize_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--ftol", type=float, default=0.0, help="stall tolerance in objective units (N)"
     )
-    parser.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON")
+    parser.add_argument("--json", type=_output_file, metavar="FILE",
+                        help="write the result as JSON")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -202,7 +221,8 @@ _COMPARISON_ROWS = (
     ("PTP DTL bump (kN)", lambda m: _kilo(m["ptp_dtl"])),
     ("PTP BA bump (m/s^2)", lambda m: f"{m['ptp_body_acc']:.3f}"),
     ("PTP SWS bump (mm)", lambda m: f"{m['ptp_sws'] * 1e3:.2f}"),
-    ("settling time (s)", lambda m: f"{m['settling_time']:.2f}"),
+    ("settling time (s)", lambda m: f"{m['settling_time']:.2f}"
+     if math.isfinite(m["settling_time"]) else "- (not settled)"),
     ("RMS DTL random (kN)", lambda m: _kilo(m["rms_dtl"])),
     ("RMS BA random (m/s^2)", lambda m: f"{m['rms_ba']:.3f}"),
 )
@@ -320,7 +340,8 @@ def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="iteration counts (default the paper's 30 70 100 300 700 1000 2000)",
     )
-    parser.add_argument("--json", type=Path, metavar="FILE", help="write the table as JSON")
+    parser.add_argument("--json", type=_output_file, metavar="FILE",
+                        help="write the table as JSON")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -372,7 +393,8 @@ def _add_paper_check_arguments(parser: argparse.ArgumentParser) -> None:
         default=reading.table1_half_height.default, metavar="A",
         help="bump half height (m) for Table 1 (default 0.05, which reproduces; printed 0.035)",
     )
-    parser.add_argument("--markdown", type=Path, metavar="FILE", help="also write the table")
+    parser.add_argument("--markdown", type=_output_file, metavar="FILE",
+                        help="also write the table")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

@@ -101,6 +101,10 @@ def test_bad_input_exits_with_a_message(capsys):
         (["optimize", "--half-height", "-1"], "--half-height"),
         (["optimize", "--algorithm", "annealing"], "--algorithm"),
         (["sweep", "--iterations", "0"], "--iterations"),
+        (["optimize", "--particles", "abc"], "must be an integer >= 1, not 'abc'"),
+        # an output that cannot be written is refused before the run, not after it
+        (["optimize", "--json", "/nonexistent/best.json"], "folder '/nonexistent' does not"),
+        (["paper-check", "--markdown", "/nonexistent/p.md"], "--markdown"),
     ):
         with pytest.raises(SystemExit) as exit_info:
             main(argv)
