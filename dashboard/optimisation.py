@@ -31,6 +31,7 @@ from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 from panel.io.callbacks import PeriodicCallback
 
+from dashboard.plots import wrapping_row
 from dashboard.runner import BackgroundRun, RunUpdate
 from dashboard.state import AppState
 from model.problem import unsprung_natural_frequency
@@ -542,8 +543,6 @@ class OptimisationView(pn.viewable.Viewer):
             scroll=True,
             styles={"border-right": "1px solid #ddd"},
         )
-        convergence = pn.pane.Bokeh(self.convergence.figure, sizing_mode="stretch_width")
-        swarm = pn.pane.Bokeh(self.swarm.figure, sizing_mode="stretch_width")
         result_card = pn.Card(
             self.result_pane,
             self.apply_button,
@@ -556,7 +555,7 @@ class OptimisationView(pn.viewable.Viewer):
                    sizing_mode="stretch_width"),
             self.status_text,
             self.alert,
-            pn.Row(convergence, swarm, sizing_mode="stretch_width"),
+            wrapping_row(self.convergence.figure, self.swarm.figure),
             result_card,
             sizing_mode="stretch_width",
         )

@@ -21,6 +21,7 @@ from dashboard.plots import (
     prefix_model_names,
     psd_figures,
     time_history_figures,
+    wrapping_row,
 )
 from dashboard.state import AppState
 from dashboard.table1 import KN_PER_N, Table1Heatmaps, partial_result
@@ -169,13 +170,9 @@ def _labelled(label: str, widget) -> pn.Column:
     return pn.Column(pn.pane.Markdown(f"**{label}**", margin=(0, 5)), widget, width=260)
 
 
-def table1_row(heatmaps: Table1Heatmaps) -> pn.Row:
-    """Our heatmap beside the paper's."""
-    return pn.Row(
-        *(pn.pane.Bokeh(heatmaps.figures[kind], sizing_mode="stretch_width")
-          for kind in ("ours", "paper")),
-        sizing_mode="stretch_width",
-    )
+def table1_row(heatmaps: Table1Heatmaps) -> pn.FlexBox:
+    """Our heatmap beside the paper's (one under the other on a narrow page)."""
+    return wrapping_row(heatmaps.figures["ours"], heatmaps.figures["paper"])
 
 
 def table1_layout(result: SweepResult | None) -> pn.Column:

@@ -170,6 +170,16 @@ def _bokeh_grid(figures: Mapping[str, figure]):
     return gridplot(rows, sizing_mode="stretch_width", merge_tools=False)
 
 
+def wrapping_row(*figures, min_width: int = 320):
+    """Bokeh figures side by side that wrap one under the other when the row is narrower
+    than their minimum widths (a 1280 x 720 projector with the sidebar open)."""
+    import panel as pn
+
+    panes = [pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=min_width,
+                           styles={"flex": f"1 1 {min_width}px"}) for fig in figures]
+    return pn.FlexBox(*panes, flex_wrap="wrap", sizing_mode="stretch_width")
+
+
 def _panel_grid(figures: Mapping[str, figure], columns: int = 2):
     import panel as pn  # only for this helper: the figures themselves are plain Bokeh
 

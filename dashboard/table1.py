@@ -19,6 +19,7 @@ from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
 from dashboard.optimisation import PagePoller, on_page
+from dashboard.plots import wrapping_row
 from dashboard.runner import BackgroundSweep
 from dashboard.state import AppState
 from model.sweep import PAPER_TABLE1_HALF_HEIGHT, SweepResult, Table1Sweep
@@ -255,9 +256,7 @@ class Table1View(pn.viewable.Viewer):
             self.status_text,
             self.alert,
             self.statistic_widget,
-            pn.Row(pn.pane.Bokeh(self.heatmaps.figures["ours"], sizing_mode="stretch_width"),
-                   pn.pane.Bokeh(self.heatmaps.figures["paper"], sizing_mode="stretch_width"),
-                   sizing_mode="stretch_width"),
+            wrapping_row(self.heatmaps.figures["ours"], self.heatmaps.figures["paper"]),
             self.table,
             sizing_mode="stretch_width",
         )
