@@ -345,6 +345,7 @@ UNITS = {
     "n_particles": "particles", "n_iterations": "iterations",
     "population_size": "individuals", "n_generations": "generations",
     "max_evaluations": "evaluations", "seed": "-", "algorithm": "-",
+    "penalty_factor": "objective unit/Hz", "ftol": "objective unit",  # N for max |DTL|
 }
 """SI (or counting) unit of each parameter shown; '1' = dimensionless, '-' = not a number.
 

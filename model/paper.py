@@ -492,7 +492,8 @@ def judge(claim: Claim, reading: Evaluation, literal: Evaluation) -> ClaimResult
     else:
         tag, needed = NOT_REPRODUCED, ()
         if claim.kind == "value" and math.isfinite(ours):
-            note = f"off by {ours - printed:+.3g} {claim.unit} (tolerance {claim.tolerance:.3g})"
+            unit = "" if claim.unit == "-" else f" {claim.unit}"
+            note = f"off by {ours - printed:+.3g}{unit} (tolerance ±{claim.tolerance:.3g}{unit})"
     claim = replace(claim, printed=printed)
     return ClaimResult(
         claim, ours, holds, ours_literal, holds_literal, tag, needed, note, design
