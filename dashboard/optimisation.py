@@ -122,6 +122,11 @@ def on_page(callback) -> None:
     pn.state.execute(callback)
 
 
+def steps_word(algorithm: str) -> str:
+    """What one step of ``algorithm`` is called: a GA's generations, a swarm's iterations."""
+    return "generations" if algorithm == "ga" else "iterations"
+
+
 def requested_evaluations(optimizer) -> int:
     """Objective evaluations a run of ``optimizer`` will cost at most.
 
@@ -382,6 +387,11 @@ class SwarmFigure:
         swarm.set_bounds(problem)
         return swarm
 
+    def set_algorithm(self, algorithm: str) -> None:
+        """Title the plot for the run's algorithm: a PSO's swarm or a GA's population."""
+        what = "Population" if algorithm == "ga" else "Swarm"
+        self.figure.title.text = f"{what} in the k_s-c_s plane (colour: k_t)"
+
     def set_bounds(self, problem) -> None:
         """Axes and colour scale spanning the problem's bounds (kN/m, kN s/m)."""
         ks_lo, ks_hi = (value * KN_PER_N for value in problem.ks_bounds)
@@ -635,6 +645,7 @@ class OptimisationView(pn.viewable.Viewer):
             self.convergence.reset(self._run_objective, self._run_iterations)
             self.swarm.clear()
             self.swarm.set_bounds(problem)
+            self.swarm.set_algorithm(self.state.algorithm)
 
     def stop_run(self) -> None:
         """Ask the current run to stop (it ends within one iteration)."""
@@ -702,7 +713,8 @@ class OptimisationView(pn.viewable.Viewer):
         result = update.result
         self.result_pane.object = result_markdown(result, self._run_problem)
         self.status_text.object = (
-            f"Finished after {result.iterations:,} iterations, {result.n_evaluations:,} "
+            f"Finished after {result.iterations:,} {steps_word(result.algorithm)}, "
+            f"{result.n_evaluations:,} "
             f"evaluations, {result.elapsed:.1f} s "
             f"({STOP_REASONS.get(result.stop_reason, result.stop_reason)}): best "
             f"**{format_objective(result.fun, self._run_objective)}**."
@@ -746,7 +758,8 @@ def result_markdown(result, problem) -> str:
         ("Unsprung natural frequency", f"{frequency:.2f} Hz "
          f"(band {problem.f_lo:g}-{problem.f_hi:g} Hz: {constraint})"),
         ("Feasible", "yes" if result.feasible else "no"),
-        ("Evaluations", f"{result.n_evaluations:,} in {result.iterations:,} iterations"),
+        ("Evaluations", f"{result.n_evaluations:,} in {result.iterations:,} "
+         f"{steps_word(result.algorithm)}"),
         ("Elapsed", f"{result.elapsed:.2f} s"),
         ("Stop reason", f"{result.stop_reason} ({STOP_REASONS.get(result.stop_reason, '')})"),
         ("Algorithm", result.algorithm.upper()),

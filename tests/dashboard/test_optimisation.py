@@ -155,6 +155,8 @@ def test_a_ga_run_shows_its_population_and_costs_what_the_budget_says():
     assert result.n_evaluations == requested_evaluations(view.state.ga) == 12 + 25 * (12 - 2)
     n_shown = sum(len(view.swarm.sources[k].data["ks"]) for k in ("feasible", "infeasible"))
     assert n_shown == 12
+    assert view.swarm.figure.title.text.startswith("Population in the k_s-c_s plane")
+    assert "Finished after 25 generations" in view.status_text.object
 
 
 def test_requested_evaluations_match_a_finished_pso_run():
