@@ -174,3 +174,57 @@ def test_the_paper_check_tab_tags_every_claim(page, artifacts_dir):
 def _rgb(hex_color: str) -> str:
     red, green, blue = (int(hex_color[i:i + 2], 16) for i in (1, 3, 5))
     return f"rgb({red}, {green}, {blue})"
+
+
+METRIC_JS = """(name) => {
+  const table = [...Bokeh.documents[0]._all_models.values()].find(
+    (m) => Array.isArray(m.css_classes) && m.css_classes.includes('metrics-table'));
+  const data = table.source.data;
+  const get = (k) => Array.from(data instanceof Map ? data.get(k) : data[k]);
+  const labels = get(get('metric') ? 'metric' : 'index');
+  return get('Current design')[labels.indexOf(name)];
+}"""
+
+SWS_RANGE_JS = """() => {
+  const doc = Bokeh.documents[0];
+  const range = doc.get_model_by_name('time_figure:sws').y_range;
+  const source = doc.get_model_by_name('time:Current design');
+  const sws = Array.from(source.data instanceof Map ? source.data.get('sws') : source.data.sws);
+  return [range.start, range.end, Math.min(...sws), Math.max(...sws)];
+}"""
+
+
+def test_a_change_made_on_another_tab_reaches_the_time_tab(page):
+    """Bump height on the time tab, then the damping while the frequency tab is shown: back
+    on the time tab, the plot, its axis and the metrics table show the new design."""
+    _show_time_tab(page)
+    initial = page.evaluate(METRIC_JS, "max |DTL| (kN)")
+    height = _slider_input(page, "Half height a")
+    height.fill("80")
+    height.press("Enter")
+    page.wait_for_function(f"() => ({SWS_RANGE_JS})()[3] > 90", timeout=UPDATE_TIMEOUT_MS)
+    page.wait_for_function(  # the table follows the plots in the same update
+        f"(initial) => ({METRIC_JS})('max |DTL| (kN)') !== initial", arg=initial,
+        timeout=UPDATE_TIMEOUT_MS,
+    )
+    before = page.evaluate(METRIC_JS, "max |DTL| (kN)")
+    high_before = page.evaluate(SWS_RANGE_JS)[3]
+    page.get_by_text("Frequency domain", exact=True).first.click()
+    damping = _slider_input(page, "Damping c_s")
+    damping.fill("2000")
+    damping.press("Enter")
+    page.get_by_text("Time domain", exact=True).first.click()
+    page.wait_for_function(
+        f"(before) => ({METRIC_JS})('max |DTL| (kN)') !== before", arg=before,
+        timeout=UPDATE_TIMEOUT_MS,
+    )
+    page.wait_for_function(f"(h) => ({SWS_RANGE_JS})()[3] > 1.2 * h", arg=high_before,
+                           timeout=UPDATE_TIMEOUT_MS)
+    start, end, low, high = page.evaluate(SWS_RANGE_JS)
+    # less damping swings further, and the axis covers the new swings
+    assert high > 1.2 * high_before and start <= low and high <= end
+    for box, value in ((height, "35"), (damping, "21053")):  # leave the page as found
+        box.fill(value)
+        box.press("Enter")
+    page.wait_for_function(f"() => ({SWS_RANGE_JS})()[3] < 60", timeout=UPDATE_TIMEOUT_MS)
+    assert page.errors == []
