@@ -16,27 +16,18 @@ on-disk cache) once per server process in a background thread after the first bu
 from __future__ import annotations
 
 import logging
-import re
 import threading
 
 import numpy as np
 import panel as pn
+
+from dashboard.messages import readable_exception
 
 TITLE = "Road-friendly suspension design"
 ACCENT = "#0b3d91"
 WARMUP_CACHE_KEY = "dashboard:numba-warmup"
 PRELOAD_CACHE_KEY = "dashboard:preload"
 SIDEBAR_WIDTH = 350
-
-PARAM_MESSAGE = re.compile(r"^\w+ parameter '(?P<owner>\w+)\.(?P<name>\w+)' ")
-
-
-def readable_exception(exception: BaseException) -> str:
-    """One line for the page: param's sentence with "ParticleSwarm.n_particles" for its
-    "Integer parameter 'ParticleSwarm.n_particles'" prefix."""
-    text = (str(exception).strip() or type(exception).__name__).splitlines()[0]
-    return PARAM_MESSAGE.sub(lambda m: f"{m['owner']}.{m['name']} ", text)
-
 
 def show_error(exception: BaseException) -> None:
     """Panel's handler for an exception in any widget callback: a readable notification in

@@ -10,7 +10,6 @@ appears above the cards, never a traceback.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -20,6 +19,7 @@ import param
 from model.road import ISO8608_CLASSES, RandomRoad
 from model.vehicle import QuarterCar
 
+from .messages import readable_error
 from .state import AppState
 
 KMH_PER_MS = 3.6
@@ -66,16 +66,6 @@ ROAD_CLASS_OPTIONS = {
     **{f"ISO 8608 class {letter}": letter for letter in ISO8608_CLASSES},
     "Custom (G, n below)": "custom",
 }
-
-
-PARAM_PREFIX = re.compile(r"^\w+ parameter '[\w.]+' ")
-
-
-def readable_error(error: Exception) -> str:
-    """A one-line message for a rejected value: param's own sentence without its
-    "<Type> parameter '<Class.name>'" prefix (the widget's label names the parameter)."""
-    text = (str(error).strip() or type(error).__name__).splitlines()[0]
-    return PARAM_PREFIX.sub("", text)
 
 
 def road_class_of(road: RandomRoad) -> str:

@@ -61,18 +61,16 @@ MAIN_SETTINGS = {
 }
 """Settings shown first; every other setting of the optimiser is under 'Advanced'."""
 
+UNBOUNDED = {"start": None, "end": None}
+
 SETTING_WIDGETS = {
-    # No start/end in the box: the browser would drop an entry outside them without a word.
-    # The optimiser's params judge it (an error is shown, see dashboard.app.show_error) and
-    # the evaluation cap bounds a run.
-    "n_particles": {"type": pn.widgets.IntInput, "name": "Particles", "start": None,
-                    "end": None},
-    "n_iterations": {"type": pn.widgets.IntInput, "name": "Iterations", "start": None,
-                     "end": None},
-    "population_size": {"type": pn.widgets.IntInput, "name": "Population size",
-                        "start": None, "end": None},
-    "n_generations": {"type": pn.widgets.IntInput, "name": "Generations", "start": None,
-                      "end": None},
+    # No start/end in the box (UNBOUNDED): the browser would drop an entry outside them
+    # without a word. The optimiser's params judge it (an error is shown, see
+    # dashboard.app.show_error) and the evaluation cap bounds a run.
+    "n_particles": {"type": pn.widgets.IntInput, "name": "Particles", **UNBOUNDED},
+    "n_iterations": {"type": pn.widgets.IntInput, "name": "Iterations", **UNBOUNDED},
+    "population_size": {"type": pn.widgets.IntInput, "name": "Population size", **UNBOUNDED},
+    "n_generations": {"type": pn.widgets.IntInput, "name": "Generations", **UNBOUNDED},
     "seed": {"type": pn.widgets.LiteralInput, "name": "Seed (integer; None = fresh)"},
     "W": {"name": "Inertia weight W (constant)"},
     "c1": {"name": "c1 (pull to own best)"},

@@ -81,6 +81,7 @@ class DashboardApp(pn.viewable.Viewer):
         return self._views[title]
 
     def _view_of(self, title: str):
+        """A plain function building tab ``title`` (ParamFunction refuses a partial)."""
         def view():
             return self.view(title)
 

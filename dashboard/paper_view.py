@@ -35,7 +35,7 @@ from model.paper import (
     check_paper,
 )
 from model.road import RandomRoad
-from model.sweep import SweepResult, Table1Sweep
+from model.sweep import PAPER_ITERATIONS, PAPER_PARTICLES, SweepResult, Table1Sweep
 from model.vehicle import QuarterCar
 
 OUR_BEST_LABEL = "Our best (paper check)"
@@ -146,8 +146,7 @@ def table1_caption(result: SweepResult | None) -> str:
 
 def paper_check_heatmaps() -> Table1Heatmaps:
     """Heatmaps for the paper's Table 1 grid, named apart from the Table 1 tab's."""
-    sweep = Table1Sweep()
-    heatmaps = Table1Heatmaps(sweep.particles, sweep.iterations)
+    heatmaps = Table1Heatmaps(PAPER_PARTICLES, PAPER_ITERATIONS)
     prefix_model_names(heatmaps.figures.values(), MODEL_PREFIX)
     return heatmaps
 

@@ -15,7 +15,7 @@ from collections.abc import Callable, Hashable
 import panel as pn
 import param
 
-from .controls import readable_error
+from .messages import readable_error
 from .plots import CURRENT_LABEL, OPTIMUM_LABEL
 from .state import AppState
 

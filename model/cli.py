@@ -72,9 +72,8 @@ def _positive_float(text: str) -> float:
 def _output_file(text: str) -> Path:
     """A file to write after the run: its folder must exist, so a long run is not lost."""
     path = Path(text)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise argparse.ArgumentTypeError(f"folder {str(folder)!r} does not exist")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"folder {str(path.parent)!r} does not exist")
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
     return path

@@ -331,7 +331,7 @@ def test_the_numba_warmup_runs_once_per_process():
 
 
 def test_a_callback_error_becomes_one_readable_line():
-    from dashboard.app import readable_exception
+    from dashboard.messages import readable_exception
 
     error = ValueError("Integer parameter 'ParticleSwarm.n_particles' must be at least 1, "
                        "not 0.\nmore detail")
