@@ -223,7 +223,9 @@ def test_two_sessions_run_independently(browser, dashboard_url, artifacts_dir):
     second = OptimisationPage(browser, dashboard_url)
     try:
         first.configure(seed=1, particles=30, iterations=30_000)
-        second.configure(seed=2, particles=50, iterations=30_000)
+        # the largest run under the 2,000,000-evaluation cap: still running when first stops,
+        # even on a quiet machine (about 250,000 evaluations/s with both cores free)
+        second.configure(seed=2, particles=50, iterations=39_000)
         first.run()
         second.run()
         wait_for_growth(first, first.n_points() + 5)
@@ -234,10 +236,10 @@ def test_two_sessions_run_independently(browser, dashboard_url, artifacts_dir):
         first.wait_until_finished()
         n_first = first.n_points()
         n_second = second.n_points()
-        wait_for_growth(second, n_second + 5)  # the other session keeps running
-        assert first.n_points() == n_first
         assert second.button("■ Stop").is_enabled()
         assert second.page.get_by_text("Finished after").count() == 0
+        wait_for_growth(second, n_second + 5)  # the other session keeps running
+        assert first.n_points() == n_first
         second.screenshot(artifacts_dir / "optimisation_second_session.png")
 
         second.button("■ Stop").click()
