@@ -173,7 +173,7 @@ def build_page(sidebar: pn.Column, main: pn.Column, state=None, run_service=None
                                  alert_type="danger")]
         sidebar[:] = []
         return None
-    with pn.io.hold():
+    with pn.io.hold(freeze=True):
         sidebar[:] = app.sidebar
         main[:] = app.main
     if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:

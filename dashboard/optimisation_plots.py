@@ -119,6 +119,17 @@ def log_axis_range(low: float, high: float, fraction: float = 0.04) -> tuple[flo
     ratio = (high / low) ** fraction if high > low else 1.1
     return low / ratio, high * ratio
 
+def _set_fixed_ticks(axes, ticks: list[float]) -> None:
+    """Put ``ticks`` on each of ``axes`` (a figure's splattable axis list), reusing an axis's
+    ``FixedTicker``: a new ticker model makes the served document walk all its models again
+    (about 0.1 s of the web process per run on a full page)."""
+    for axis in axes:
+        if isinstance(axis.ticker, FixedTicker):
+            axis.ticker.ticks = ticks
+        else:
+            axis.ticker = FixedTicker(ticks=ticks)
+
+
 # ------------------------------------------------------------------------ live figures
 @dataclass
 class ConvergenceFigure:
@@ -270,7 +281,7 @@ class SwarmFigure:
             if low < high:
                 start, end = log_axis_range(low, high)
                 fig_range.update(start=start, end=end)
-                axis.ticker = FixedTicker(ticks=log_ticks(start, end))
+                _set_fixed_ticks(axis, log_ticks(start, end))
         if kt_lo < kt_hi:
             self.color_mapper.update(low=kt_lo, high=kt_hi)
 

@@ -523,6 +523,10 @@ class SwarmReplay:
     def show_result(self, result, objective: str) -> None:
         """Draw ``result``'s convergence history and load its replay (at its last kept
         iteration): for a page or a snapshot that did not watch the run."""
+        with pn.io.hold(freeze=True):
+            self._show_result(result, objective)
+
+    def _show_result(self, result, objective: str) -> None:
         history = result.history
         self.convergence.reset(objective, max(result.iterations, 2))
         self.convergence.stream(
@@ -533,14 +537,23 @@ class SwarmReplay:
             ),
             objective,
         )
-        self.load(result, objective)
+        self._load(result, objective)
 
     def load(self, result, objective: str) -> None:
-        """Send ``result``'s kept snapshots to the page and show its last one."""
+        """Send ``result``'s kept snapshots to the page and show its last one.
+
+        One held batch: a served page gets one message, not one per changed property. Frozen:
+        the callbacks' new arguments refer to models, and each such change would make the
+        document walk all its models again; frozen, it walks them once at the end (an
+        unfrozen hold that changes no references costs no walk at all, so only here)."""
+        with pn.io.hold(freeze=True):
+            self._load(result, objective)
+
+    def _load(self, result, objective: str) -> None:
         data = replay_data(result, objective)
         self.data = data
         if data.n_frames < 2:  # nothing to replay (a run stopped before its first iteration)
-            self.clear()
+            self._clear()
             return
         word = step_word(data.algorithm)
         labels = self._labels(data)
@@ -567,6 +580,10 @@ class SwarmReplay:
 
     def clear(self) -> None:
         """Hide the replay (a run is live or there is nothing to replay)."""
+        with pn.io.hold():
+            self._clear()
+
+    def _clear(self) -> None:
         self.members.data = dict(EMPTY_MEMBERS)
         self.frames.data = dict(EMPTY_FRAMES)
         self.trail.data = dict(EMPTY_TRAIL)

@@ -266,3 +266,31 @@ def test_no_swarm_legend_entry_draws_from_the_members_colours():
                 value = getattr(renderer.glyph, name, None)
                 assert value is None or isinstance(value, str | int | float), (
                     item.label.value, name, value)
+
+
+def test_loading_a_replay_into_a_served_page_walks_its_models_once(pso_result, monkeypatch):
+    """A run's end loads its replay into a page of about a thousand Bokeh models. Each new
+    callback argument that refers to models makes the document walk all its models again
+    (about 30 ms each on a full page, and six callbacks get new arguments); the load is one
+    frozen, held batch, so the walk happens once (it was six times, and each change its own
+    message: a third of a second of the web process per run)."""
+    import panel as pn
+    from bokeh.document import Document
+    from bokeh.document.models import DocumentModelManager
+
+    view = OptimisationView(state=AppState())
+    doc = Document()
+    doc.add_root(pn.panel(view).get_root(doc))
+    walks = []
+    original = DocumentModelManager.recompute
+    monkeypatch.setattr(DocumentModelManager, "recompute",
+                        lambda self: (walks.append(1), original(self))[1])
+    monkeypatch.setattr(pn.state, "curdoc", doc)
+    view.replay.load(pso_result, OBJECTIVE)
+    assert view.replay.controls.visible
+    assert list(view.replay.frames.data["iteration"]) == [0, 5, 10, 15, 20, 23]
+    assert len(walks) == 1
+    walks.clear()
+    view.swarm.set_bounds(SuspensionProblem(ks_bounds=(2e5, 1e6)))  # a new run's axes
+    assert walks == []  # the axes' tickers are reused, not replaced
+    assert view.swarm.figure.xaxis[0].ticker.ticks[0] == pytest.approx(200.0)
