@@ -65,6 +65,9 @@ DASK_SCHEDULER_ENV = "DASK_SCHEDULER"
 PUBLISH_PERIOD = 0.1
 """Seconds between two progress messages of one run (at most ~10 per second)."""
 
+WAITING_POLL_PERIOD = 0.25
+"""Seconds between two looks at a waiting run's queue (its "started" message starts it)."""
+
 STOP_POLL_PERIOD = 0.05
 """Seconds between two looks of a running task at its stop event."""
 
@@ -306,8 +309,11 @@ class RemoteRun:
         """The next message, or None once the task has ended and its queue is empty.
 
         Polls the queue (``get(batch=True)`` answers at once, empty or not) every
-        ``PUBLISH_PERIOD / 2``: a blocking ``get(timeout=...)`` would log an error on the
-        scheduler at every timeout."""
+        ``PUBLISH_PERIOD`` while the run goes and every ``WAITING_POLL_PERIOD`` while it
+        waits for a worker: a blocking ``get(timeout=...)`` would log an error on the
+        scheduler at every timeout, and each poll is a round trip through the scheduler
+        (with a local cluster, CPU of the web process: thirty runs in line polling twenty
+        times a second each took a tenth of a core from the pages and the workers)."""
         while True:
             if self._pending:
                 return self._pending.pop(0)
@@ -321,7 +327,7 @@ class RemoteRun:
             if not self._pending:
                 if ended:
                     return None
-                time.sleep(PUBLISH_PERIOD / 2)
+                time.sleep(PUBLISH_PERIOD if self.started else WAITING_POLL_PERIOD)
 
     def result(self):
         """The task's ``OptimizationResult`` (None if cancelled before it started)."""
