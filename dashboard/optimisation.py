@@ -275,6 +275,7 @@ class OptimisationView(pn.viewable.Viewer):
         self._on_settings_change()
         if self.state.result is not None:  # the session has a run already: replay it
             self._on_result_change()
+            self._show_session_result(self.state.result)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(self._on_session_destroyed)
 
@@ -433,6 +434,17 @@ class OptimisationView(pn.viewable.Viewer):
         else:  # a result this page did not watch (e.g. the session's, when the page loads)
             on_page(partial(self.replay.show_result, result,
                             result_objective(result, self.state.problem.objective)))
+
+    def _show_session_result(self, result) -> None:
+        """Describe a result the session had before this page (a theme switch's reload)."""
+        self.result_pane.object = result_markdown(result, self.state.problem)
+        objective = result_objective(result, self.state.problem.objective)
+        self.status_text.object = (
+            f"This session's last run: {result.iterations:,} {steps_word(result.algorithm)}, "
+            f"{result.n_evaluations:,} evaluations, {result.elapsed:.1f} s ("
+            f"{STOP_REASONS.get(result.stop_reason, result.stop_reason)}): best "
+            f"**{format_objective(result.fun, objective)}**."
+        )
 
     # -- messages -----------------------------------------------------------------------
     def _say(self, message: str, kind: str = "info") -> None:

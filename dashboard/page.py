@@ -11,6 +11,7 @@ from __future__ import annotations
 import panel as pn
 import param
 
+from dashboard.carry import CARRY_KEY, served_carry, take_over
 from dashboard.controls import ControlsView
 from dashboard.design_card import DesignCardView
 from dashboard.downloads import DownloadsCard
@@ -21,6 +22,7 @@ from dashboard.links import (
     INTRO_CLOSED,
     LinkSync,
     Restored,
+    parse_query_string,
     reload_when_session_lost,
     reset_state,
     tab_key,
@@ -39,6 +41,13 @@ from dashboard.theme import (
 from dashboard.time_view import TimeDomainView
 from dashboard.tradeoff_view import TradeoffView
 from dashboard.views import AnalysisView
+
+CARRIED_LABELS = {
+    "result": "the optimisation run", "paper_report": "the paper check",
+    "sweep_result": "the Table 1 sweep", "pareto_result": "the trade-off front",
+    "sensitivity_result": "the sensitivity analysis",
+}
+"""How the notice after a theme switch names each result it kept."""
 
 TAB_VIEWS = {
     "Time domain": TimeDomainView,
@@ -153,8 +162,9 @@ class DashboardApp(pn.viewable.Viewer):
         # The link first: the views are then built once, on the restored state.
         self.link = LinkSync(state, self.location, self._page_values)
         self.restored = self.link.restore()
+        self.carried = self._take_over_results()
         self.mode, self.large_type = _display_of(self.restored)
-        self.theme_controls = theme_controls(self.mode, self.large_type)
+        self.theme_controls = theme_controls(self.mode, self.large_type, self.carry_token)
         self.controls = ControlsView(state=state)
         self.download = snapshot_download(state)
         self.downloads = DownloadsCard(state)
@@ -192,8 +202,31 @@ class DashboardApp(pn.viewable.Viewer):
         )
         self.tabs.param.watch(self._on_tab, "active")
         self._apply_page(self.restored)
+        self._say_carried()
         self.link.watch(extra=[(self.tabs, "active"), (self.intro, "collapsed")])
-        self.link.write()
+        self.link.write()  # the URL from the state: a carry token is never shown or copied
+
+    # -- a theme switch's results --------------------------------------------------------
+    def _take_over_results(self) -> list[str]:
+        """Served: take over the results of the page this one replaced in a theme switch
+        (its link's ``carry`` token, see ``dashboard.carry``), and register this session's
+        state for its own switches. Returns the names of the results taken over."""
+        self.carry_token = None
+        carry = served_carry()
+        if carry is None or self.location is None:
+            return []
+        token = parse_query_string(self.location.search or "").get(CARRY_KEY)
+        taken = take_over(self.state, carry, token)
+        self.carry_token = carry.register(self.state)
+        pn.state.on_session_destroyed(
+            lambda _context, token=self.carry_token: carry.release(token))
+        return taken
+
+    def _say_carried(self) -> None:
+        if not self.carried or pn.state.notifications is None:
+            return
+        names = ", ".join(CARRIED_LABELS.get(name, name) for name in self.carried)
+        pn.state.notifications.info(f"Kept across the theme switch: {names}.", duration=8000)
 
     # -- the link ----------------------------------------------------------------------
     def _page_values(self) -> tuple[str | None, bool, str | None, bool]:

@@ -197,8 +197,19 @@ class Table1View(pn.viewable.Viewer):
         self.sweep.param.watch(self._on_settings_change, list(self.sweep.param))
         self.param.watch(self._on_statistic_change, "statistic")
         self._on_settings_change()
+        if self.state.sweep_result is not None:  # the session's sweep (a theme switch's page)
+            self._show_session_sweep(self.state.sweep_result)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(self._on_session_destroyed)
+
+    def _show_session_sweep(self, result: SweepResult) -> None:
+        self.result = result
+        on_page(lambda: self._show_grid(result))
+        self.status_text.object = (
+            f"This session's sweep: {len(result.runs):,} runs in {result.elapsed:.1f} s "
+            f"(a = {result.half_height:g} m, "
+            f"{BOUNDS_LABELS.get(result.bounds, result.bounds)} bounds)."
+        )
 
     # -- widgets ------------------------------------------------------------------------
     def _build_widgets(self) -> None:

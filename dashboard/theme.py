@@ -280,28 +280,35 @@ SWITCH_JS = """
 const url = new URL(window.location.href);
 const value = %s;
 if (value === %r) { url.searchParams.delete(%r); } else { url.searchParams.set(%r, value); }
-if (url.href !== window.location.href) { window.location.assign(url.href); }
+if (url.href !== window.location.href) { %s window.location.assign(url.href); }
 """
-"""Reload the page with one page key changed (the rest of the address, the state, kept)."""
+"""Reload the page with one page key changed (the rest of the address, the state, kept);
+the last ``%s`` adds the session's results token (``dashboard.carry.switch_url_js``)."""
 
 
-def theme_controls(mode: str, large: bool) -> list:
+def theme_controls(mode: str, large: bool, carry_token: str | None = None) -> list:
     """The sidebar's theme select and large-type toggle, showing ``mode`` and ``large``; a
-    change reloads the page in the new mode (browser-side)."""
+    change reloads the page in the new mode (browser-side), with ``carry_token`` (the
+    session's, see ``dashboard.carry``) so the new page takes the results over."""
+    from dashboard.carry import switch_url_js
+
+    carry = switch_url_js(carry_token)
+    kept = ("every setting and result is kept" if carry_token else
+            "every setting is kept")
     select = pn.widgets.Select(
         label="Theme", options={m.label: key for key, m in MODES.items()}, value=mode,
         sizing_mode="stretch_width", css_classes=["theme-select"],
         description="Light, dark (for a dim room) or high contrast (for a projector). "
-        "The page reloads: every setting is kept, the results of runs are not (choose the "
-        "theme before the lesson, or download a run's result first).",
+        f"The page reloads in it: {kept}.",
     )
-    select.jscallback(value=SWITCH_JS % ("cb_obj.value", DEFAULT_MODE, "theme", "theme"))
+    select.jscallback(value=SWITCH_JS % ("cb_obj.value", DEFAULT_MODE, "theme", "theme",
+                                         carry))
     large_box = pn.widgets.Toggle(  # a button: its label is its accessible name
         label="Large type", value=large, css_classes=["large-type"], align="end",
         color="light",
     )
     large_box.jscallback(value=SWITCH_JS % ("cb_obj.active ? 'large' : 'normal'", "normal",
-                                            "type", "type"))
+                                            "type", "type", carry))
     return [select, large_box]
 
 

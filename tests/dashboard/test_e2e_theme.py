@@ -9,6 +9,8 @@
 3. Tab walks the sidebar's controls in order, each with its accessible name (Chromium's
    own accessibility tree), and a slider's value text is its box's value.
 4. The replay's spinner buttons are named after their spinners (in the offline snapshot).
+5. A theme switch after a run keeps the run: the reloaded page shows its result and replay,
+   and its address carries no token (a copied link never carries results).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import re
 import urllib.parse
 
 import pytest
+from conftest import open_tab
 from playwright.sync_api import expect
 
 pytestmark = pytest.mark.browser
@@ -26,6 +29,9 @@ UPDATE_TIMEOUT_MS = 60_000
 
 READY_JS = """() => window.Bokeh !== undefined && Bokeh.documents.length > 0
     && Bokeh.documents[0].get_model_by_name('time:Current design') !== null"""
+
+NEW_PAGE_JS = """() => window.__before_switch === undefined && window.Bokeh !== undefined
+    && Bokeh.documents.length > 0"""
 
 FIGURE_JS = """(name) => {
     const fig = Bokeh.documents[0].get_model_by_name(name);
@@ -175,6 +181,40 @@ def test_dark_theme_restyles_page_and_plots_keeps_settings_and_survives_reload(
         assert page.evaluate(FIGURE_JS, "time_figure:dtl") == ["#181818", "16pt"]
         assert query(page)["type"] == "large" and query(page)["theme"] == "dark"
         assert page.errors == [] and page.foreign == []  # every theme's files are local
+    finally:
+        context.close()
+
+
+def test_a_theme_switch_after_a_run_keeps_the_run(browser, dashboard_url):
+    """A lecturer runs the swarm, then switches to the dark theme for the projector: the
+    reloaded page (a new session) shows the same run (its best value, its replay) instead
+    of an empty Optimisation tab, and says so."""
+    context, page = open_page(browser, f"{dashboard_url}?pso_n=12&pso_it=40&pso_seed=7")
+    try:
+        open_tab(page, "Optimisation")
+        page.get_by_role("button", name="▶ Run", exact=True).click()
+        finished = page.get_by_text("Finished after")
+        finished.wait_for(timeout=UPDATE_TIMEOUT_MS)
+        best = re.search(r"best ([\d.]+ kN)", finished.first.inner_text()).group(1)
+        page.evaluate("() => { window.__before_switch = true; }")
+        page.locator(".theme-select select").select_option(label="Dark")
+        page.wait_for_function(NEW_PAGE_JS, timeout=LOAD_TIMEOUT_MS)  # its tab: Optimisation
+        kept = page.get_by_text("This session's last run: 40 iterations")
+        kept.wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert f"best {best}" in kept.first.inner_text()
+        page.get_by_text("Kept across the theme switch: the optimisation run").first.wait_for(
+            timeout=UPDATE_TIMEOUT_MS)
+        page.get_by_role("button", name="▶ Play").wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert page.evaluate(BODY_BACKGROUND_JS) == "rgb(24, 24, 24)"
+        address = query(page)
+        assert address["theme"] == "dark" and address["pso_it"] == "40"
+        assert "carry" not in address  # rewritten from the state at once
+        page.evaluate("() => { window.__before_switch = true; }")
+        page.reload(timeout=LOAD_TIMEOUT_MS)  # a plain reload has no token: a fresh session
+        page.wait_for_function(NEW_PAGE_JS, timeout=LOAD_TIMEOUT_MS)
+        page.get_by_role("button", name="▶ Run", exact=True).wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert page.get_by_text("This session's last run").count() == 0
+        assert page.errors == [] and page.foreign == []
     finally:
         context.close()
 

@@ -1,0 +1,107 @@
+"""A theme switch keeps the session's results: the reloaded page takes them over.
+
+Switching the theme or the type size reloads the page (the template is built in one
+theme), which opens a new session: the settings come back from the URL, but a finished run,
+sweep, paper check, trade-off front or sensitivity analysis would be lost, and a lecturer
+who switches to the dark theme for the projector after a run would have to run again.
+
+So each served page registers its session's ``AppState`` under a random token, which only
+that page knows (it is in its theme switch's browser-side callback, never in the URL the
+page shows or copies). The switch reloads with ``carry=<token>``; the new session claims the
+token once and takes the results over (the objects themselves: they are not changed after
+a run ends). The old session's state is held while the session lives; when it is
+destroyed (Bokeh cleans a closed page's session up after its unused-session lifetime) only
+its results are kept, for :data:`KEEP_S` seconds, and only if there are any, so a class
+opening and closing pages keeps nothing. A token is used once: the new page's URL is
+rewritten from its state without it at once, so a copied link never carries results.
+"""
+
+from __future__ import annotations
+
+import secrets
+import time
+from dataclasses import dataclass, field
+
+CARRY_KEY = "carry"
+"""The URL query key of the token (read once by the new page, never written back)."""
+
+CACHE_KEY = "dashboard:result-carry"
+"""Where the server process keeps its one :class:`ResultCarry` (``pn.state.cache``)."""
+
+KEEP_S = 120.0
+"""Seconds a destroyed session's results wait for the reloaded page to claim them."""
+
+RESULT_NAMES = ("result", "paper_report", "sweep_result", "pareto_result",
+                "sensitivity_result")
+"""The ``AppState`` results a theme switch carries over (the settings travel in the URL)."""
+
+
+def results_of(state) -> dict:
+    """The results ``state`` holds (name -> object), without the empty ones."""
+    return {name: getattr(state, name) for name in RESULT_NAMES
+            if getattr(state, name, None) is not None}
+
+
+@dataclass
+class ResultCarry:
+    """Tokens of live sessions' states, and the results of destroyed ones for a while."""
+
+    live: dict = field(default_factory=dict)
+    kept: dict = field(default_factory=dict)  # token -> (expires at, results)
+
+    def register(self, state) -> str:
+        """A new token for ``state`` (a live session's ``AppState``)."""
+        self._expire()
+        token = secrets.token_urlsafe(16)
+        self.live[token] = state
+        return token
+
+    def release(self, token: str) -> None:
+        """The session of ``token`` is gone: keep its results (if any) for ``KEEP_S``."""
+        state = self.live.pop(token, None)
+        results = results_of(state) if state is not None else {}
+        if results:
+            self.kept[token] = (time.monotonic() + KEEP_S, results)
+        self._expire()
+
+    def claim(self, token: str | None) -> dict:
+        """The results registered under ``token`` (name -> object; empty if the token is
+        unknown, used or expired). A token is claimed once."""
+        self._expire()
+        if not token:
+            return {}
+        state = self.live.pop(token, None)
+        if state is not None:
+            return results_of(state)
+        _expires, results = self.kept.pop(token, (None, {}))
+        return results
+
+    def _expire(self) -> None:
+        now = time.monotonic()
+        for token in [t for t, (expires, _r) in self.kept.items() if expires < now]:
+            del self.kept[token]
+
+
+def served_carry() -> ResultCarry | None:
+    """The server process's ``ResultCarry``, or None outside a served session."""
+    import panel as pn
+
+    doc = pn.state.curdoc
+    if doc is None or doc.session_context is None:
+        return None
+    return pn.state.as_cached(CACHE_KEY, ResultCarry)
+
+
+def take_over(state, carry: ResultCarry, token: str | None) -> list[str]:
+    """Put the results claimed with ``token`` into ``state``; the names taken over."""
+    results = carry.claim(token)
+    if results:
+        state.param.update(**results)
+    return sorted(results)
+
+
+def switch_url_js(token: str | None) -> str:
+    """Browser-side: add the carry token to a reload URL ``url`` (nothing without one)."""
+    if not token:
+        return ""
+    return f"url.searchParams.set({CARRY_KEY!r}, {token!r});"

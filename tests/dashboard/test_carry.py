@@ -1,0 +1,108 @@
+"""A theme switch's reload keeps the session's results (dashboard/carry.py): the token rules,
+and pages built with a session's results showing them (the optimisation run, the sweep)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dashboard.carry as carry_module
+from dashboard.carry import ResultCarry, results_of, switch_url_js, take_over
+from dashboard.optimisation import OptimisationView
+from dashboard.state import AppState
+from dashboard.table1 import Table1View
+from dashboard.theme import theme_controls
+from model.optimise.pso import ParticleSwarm
+from model.optimise.sweep import Table1Sweep
+
+
+@pytest.fixture(scope="module")
+def run_result():
+    state = AppState()
+    return ParticleSwarm(n_particles=6, n_iterations=8, seed=1).optimize(state.problem)
+
+
+def test_a_live_sessions_results_are_claimed_once_by_its_token(run_result):
+    carry = ResultCarry()
+    old = AppState()
+    token = carry.register(old)
+    other = carry.register(AppState())
+    assert len(token) >= 20 and token != other  # random, unguessable
+    old.result = run_result
+    new = AppState()
+    assert take_over(new, carry, token) == ["result"]
+    assert new.result is run_result and new.sweep_result is None
+    assert carry.claim(token) == {}  # used: a second page gets nothing
+    assert carry.claim("not-a-token") == {} and carry.claim(None) == {}
+
+
+def test_a_destroyed_session_keeps_only_results_and_only_for_a_while(run_result, monkeypatch):
+    clock = [1000.0]
+    monkeypatch.setattr(carry_module.time, "monotonic", lambda: clock[0])
+    carry = ResultCarry()
+    empty = carry.register(AppState())
+    carry.release(empty)  # nothing to keep: a class opening and closing pages keeps nothing
+    assert carry.live == {} and carry.kept == {}
+    with_run = AppState(result=run_result)
+    token = carry.register(with_run)
+    carry.release(token)
+    assert carry.live == {} and list(carry.kept) == [token]
+    assert "state" not in repr(carry.kept)  # the results alone, not the session's state
+    clock[0] += carry_module.KEEP_S - 1
+    late = carry.register(AppState())  # any use sweeps the expired ones
+    assert token in carry.kept
+    assert carry.claim(token) == {"result": run_result}
+    token = carry.register(with_run)
+    carry.release(token)
+    clock[0] += carry_module.KEEP_S + 1
+    assert carry.claim(token) == {}  # expired
+    carry.release(late)
+    assert carry.kept == {}
+
+
+def _switch_code(widget) -> str:
+    """The browser-side code of ``widget``'s jscallback (Panel keeps it in its registry)."""
+    from panel.links import Callback
+
+    (callback,) = [c for c in Callback.registry.get(widget, []) if c.source is widget]
+    return next(iter(callback.code.values()))
+
+
+def test_the_theme_switch_sends_the_token_with_the_reload():
+    assert switch_url_js(None) == ""
+    select, large = theme_controls("light", False, "abc-123_XY")
+    for widget in (select, large):
+        code = _switch_code(widget)
+        assert "url.searchParams.set('carry', 'abc-123_XY');" in code
+        assert code.index("searchParams.set('carry'") < code.index("location.assign")
+    assert "and result is kept" in select.description
+    select, _large = theme_controls("light", False)
+    assert "carry" not in _switch_code(select)
+    assert "result" not in select.description
+
+
+def test_results_of_names_every_result_a_state_has(run_result):
+    state = AppState(result=run_result)
+    assert results_of(state) == {"result": run_result}
+    assert set(carry_module.RESULT_NAMES) <= set(AppState.param)
+
+
+def test_an_optimisation_tab_built_with_the_sessions_run_describes_it(run_result):
+    view = OptimisationView(state=AppState(result=run_result))
+    assert "This session's last run: 8 iterations" in view.status_text.object
+    best = run_result.fun / 1e3
+    assert f"{best:.2f} kN" in view.status_text.object
+    assert view.result_pane.object  # the optimum's table
+    assert view.replay.controls.visible
+    assert np.allclose(view.convergence.source.data["best"],
+                       np.asarray(run_result.history["best"]) / 1e3)
+
+
+def test_a_table1_tab_built_with_the_sessions_sweep_shows_it():
+    sweep = Table1Sweep(particles=[5, 6], iterations=[3, 4], n_seeds=1, workers=1)
+    result = sweep.run()
+    view = Table1View(state=AppState(sweep_result=result))
+    assert view.result is result
+    assert "This session's sweep: 4 runs" in view.status_text.object
+    shown = view.table.value
+    assert len(shown) == 4
