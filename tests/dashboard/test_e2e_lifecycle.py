@@ -18,6 +18,8 @@ from conftest import (
     wait_for_http,
 )
 
+from model import Bump, QuarterCar
+
 pytestmark = pytest.mark.browser
 
 LOAD_TIMEOUT_MS = 180_000
@@ -148,89 +150,137 @@ def test_a_reloaded_tab_stops_its_old_run_and_gets_a_working_page(browser, serve
         context.close()
 
 
+def reference_max_dtl_kn(preset: str) -> float:
+    """max |DTL| (kN) of a paper design over the default bump, from the model itself."""
+    return QuarterCar.preset(preset).bump_response(Bump()).metrics().max_abs_dtl / 1e3
+
+
+SOURCE_ID_JS = "() => Bokeh.documents[0].get_model_by_name('time:Current design').id"
+
+
+def wait_until(page, condition, what: str, timeout: float = 60.0) -> None:
+    """Let the page run until ``condition()`` (a check on what the routes or the console
+    saw) holds, failing with ``what`` after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f"{what} within {timeout:.0f} s")
+        page.wait_for_timeout(100)
+
+
 def test_a_dropped_websocket_reconnects_to_the_same_session(browser, server):
-    """The connection really closes (a proxy's idle timeout, Wi-Fi roaming): the page comes
-    back by itself, the change made before the drop is still there, and changes work."""
+    """The connection really closes (a proxy's idle timeout, Wi-Fi roaming) and stays down
+    for a while: the page comes back by itself to the same session, and a click made while
+    it was down reaches the server once it is back (client_fixes keeps it) instead of being
+    dropped ("not connected so cannot send")."""
     url, _process = server
     context, page = new_page(browser)
-    sockets = []
+    routes = []
+    down = {"refuse": False}
+    console = []
+    page.on("console", lambda message: console.append(message.text))
 
     def route(ws):
-        ws.connect_to_server()  # pass every message through, keep a handle to close it
-        sockets.append(ws)
+        if down["refuse"]:
+            ws.close(code=1006, reason="server unreachable")  # this attempt fails
+            return
+        routes.append((ws, ws.connect_to_server()))
 
     page.route_web_socket("**/app/ws*", route)
+    ga, pso = reference_max_dtl_kn("sun2007_ga"), reference_max_dtl_kn("paper_pso")
     try:
         page.goto(url, timeout=LOAD_TIMEOUT_MS)
         page.wait_for_function(READY_JS, timeout=LOAD_TIMEOUT_MS)
         page.get_by_role("button", name="Sun 2007 GA").click()  # the student's change
-        page.wait_for_function(f"() => ({MAX_DTL_JS})() > 12", timeout=UPDATE_TIMEOUT_MS)
-        assert len(sockets) == 1
-        sockets[0].close(code=1006, reason="dropped")
-        page.wait_for_function("() => true", timeout=1000)
-        deadline = time.monotonic() + 60
-        while len(sockets) < 2 and time.monotonic() < deadline:
-            page.wait_for_timeout(250)
-        assert len(sockets) >= 2, "the page did not open a new websocket"
-        # the session is the same one: the GA design is still shown (a new session would
-        # have replaced the document with the default PSO design), and a change works
-        page.wait_for_timeout(2000)
-        page.wait_for_function(READY_JS, timeout=UPDATE_TIMEOUT_MS)
-        assert page.evaluate(MAX_DTL_JS) > 12
+        page.wait_for_function(f"() => ({MAX_DTL_JS})() > {ga} - 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)
+        source_id = page.evaluate(SOURCE_ID_JS)
+        page.evaluate("() => Bokeh.set_log_level('debug')")  # to see the click kept
+        assert len(routes) == 1
+        down["refuse"] = True
+        page_side, server_side = routes[0]
+        page_side.close(code=1006, reason="dropped")
+        server_side.close()
+        # the drop, then the first reconnection attempt refused: the page is offline
+        wait_until(page, lambda: sum("Lost websocket" in text for text in console) >= 2,
+                   "the page did not see the drop and a failed reconnection")
         page.get_by_role("button", name="Paper PSO").click()
-        page.wait_for_function(f"() => ({MAX_DTL_JS})() < 9", timeout=UPDATE_TIMEOUT_MS)
-        assert abs(page.evaluate(MAX_DTL_JS) - 8.49) < 0.05
+        wait_until(page, lambda: any("Keeping a change" in text for text in console),
+                   "the click made while offline was not kept")
+        down["refuse"] = False
+        wait_until(page, lambda: len(routes) >= 2, "the page did not open a new websocket")
+        # the server got the kept click: the PSO design, in the same session (a new
+        # session's document would have new model ids)
+        page.wait_for_function(f"() => Math.abs(({MAX_DTL_JS})() - {pso}) < 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)
+        assert page.evaluate(SOURCE_ID_JS) == source_id
+        page.get_by_role("button", name="Sun 2007 GA").click()  # and changes still work
+        page.wait_for_function(f"() => Math.abs(({MAX_DTL_JS})() - {ga}) < 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)
+        assert page.errors == []
     finally:
         context.close()
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "open (issue 14): fails without dashboard/client_fixes.py every time, but with it failed 2 "
-    "of 4 fresh-clone runs (the GA design not shown after the reconnection). Suspected: the "
-    "cut is armed before the click, so an unrelated patch can be cut first and the click, "
-    "sent on the closed socket, is dropped by BokehJS; not proven. It runs and reports."))
 def test_a_websocket_dropped_in_the_middle_of_a_message_reconnects_and_works(browser, server):
     """The drop falls between two frames of one Bokeh message (likely under load, when a
-    plot's patch is several frames): the reconnected page must read the new socket from a
-    message's start, so changes still go both ways (dashboard/client_fixes.py)."""
+    plot's patch is several frames): exactly the patch that carries the click's new time
+    histories is cut after its header frame. The reconnected page must read the new socket
+    from a message's start and re-pull the server's document with its binary arrays
+    (dashboard/client_fixes.py), so it shows the design the lost patch carried, and
+    changes still go both ways."""
     url, _process = server
     context, page = new_page(browser)
-    sockets = []
-    cut = {"armed": False, "done": False}
+    routes = []
+    cut = {"source": None, "held": [], "done": False}
 
     def route(ws):
         to_server = ws.connect_to_server()
-        sockets.append(ws)
+        routes.append(ws)
 
         def from_server(message):
-            if cut["armed"] and isinstance(message, str) and PATCH_HEADER.search(message):
-                cut["armed"] = False
-                ws.send(message)  # a patch's header frame reaches the page, then the drop
-                ws.close(code=1006, reason="dropped mid-message")
-                cut["done"] = True
+            if cut["done"] and ws is routes[0]:
+                return  # the dropped socket: nothing more reaches the page
+            held = cut["held"]
+            if cut["source"] is not None and not cut["done"] and (
+                    held or (isinstance(message, str) and PATCH_HEADER.search(message))):
+                held.append(message)  # a patch's header, metadata, content: which patch?
+                if len(held) < 3:
+                    return
+                cut["held"] = []
+                if isinstance(held[2], str) and cut["source"].search(held[2]):
+                    ws.send(held[0])  # its header frame reaches the page, then the drop
+                    ws.close(code=1006, reason="dropped mid-message")
+                    to_server.close()
+                    cut["done"] = True
+                    return
+                for frame in held:
+                    ws.send(frame)
                 return
             ws.send(message)
 
         to_server.on_message(from_server)
 
     page.route_web_socket("**/app/ws*", route)
+    ga, pso = reference_max_dtl_kn("sun2007_ga"), reference_max_dtl_kn("paper_pso")
     try:
         page.goto(url, timeout=LOAD_TIMEOUT_MS)
         page.wait_for_function(READY_JS, timeout=LOAD_TIMEOUT_MS)
-        cut["armed"] = True
-        page.get_by_role("button", name="Sun 2007 GA").click()  # its patches: one is cut
-        deadline = time.monotonic() + 60
-        while not (cut["done"] and len(sockets) >= 2) and time.monotonic() < deadline:
-            page.wait_for_timeout(250)
-        assert cut["done"], "no patch came from the server to cut"
-        assert len(sockets) >= 2, "the page did not open a new websocket"
-        # the reconnected page pulls the server's document: the GA design, then a change
-        page.wait_for_function(f"() => ({MAX_DTL_JS})() > 12", timeout=UPDATE_TIMEOUT_MS)
+        source_id = page.evaluate(SOURCE_ID_JS)
+        cut["source"] = re.compile(rf'"id"\s*:\s*"{re.escape(source_id)}"')
+        page.get_by_role("button", name="Sun 2007 GA").click()  # its new data: cut
+        wait_until(page, lambda: cut["done"] and len(routes) >= 2,
+                   "the time plot's patch was not cut and followed by a new websocket")
+        # only the re-pulled document can bring the GA design the cut patch carried
+        page.wait_for_function(f"() => Math.abs(({MAX_DTL_JS})() - {ga}) < 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)
         page.get_by_role("button", name="Paper PSO").click()
-        page.wait_for_function(f"() => ({MAX_DTL_JS})() < 9", timeout=UPDATE_TIMEOUT_MS)
-        assert abs(page.evaluate(MAX_DTL_JS) - 8.49) < 0.05
+        page.wait_for_function(f"() => Math.abs(({MAX_DTL_JS})() - {pso}) < 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)
         page.get_by_role("button", name="Sun 2007 GA").click()
-        page.wait_for_function(f"() => ({MAX_DTL_JS})() > 12", timeout=UPDATE_TIMEOUT_MS)
+        page.wait_for_function(f"() => Math.abs(({MAX_DTL_JS})() - {ga}) < 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)
+        assert page.evaluate(SOURCE_ID_JS) == source_id  # the same session throughout
         assert page.errors == []
     finally:
         context.close()
