@@ -104,7 +104,9 @@ RECONNECT_SCENARIO_JS = """async ([fix, token, ack, first_doc, patch_header, sec
         await wait_for(() => sockets.length >= n, `socket ${n}`);
         return sockets[n - 1];
     };
-    const reply_to = (socket, frames) => {  // a PULL-DOC-REPLY to the socket's last request
+    const reply_to = async (socket, frames) => {  // a PULL-DOC-REPLY to the socket's request
+        await wait_for(() => socket.sent.some((frame) => frame.includes('"PULL-DOC-REQ"')),
+                       "PULL-DOC-REQ after the ACK");
         const request = JSON.parse(socket.sent[socket.sent.length - 3]);
         const header = JSON.parse(frames[0]);
         header.reqid = request.msgid;
@@ -116,7 +118,7 @@ RECONNECT_SCENARIO_JS = """async ([fix, token, ack, first_doc, patch_header, sec
     const first = await next_socket(1);
     first.open();
     first.deliver(ack);
-    reply_to(first, first_doc);
+    await reply_to(first, first_doc);
     const session = await connected;
     new Function(fix)();  // what document_ready runs on a served page
     const errors = [];
@@ -134,7 +136,7 @@ RECONNECT_SCENARIO_JS = """async ([fix, token, ack, first_doc, patch_header, sec
     second.deliver(ack);
     const parse = (frame) => { try { return JSON.parse(frame); } catch { return frame; } };
     const sent_after_ack = second.sent.map(parse);
-    reply_to(second, second_doc);
+    await reply_to(second, second_doc);
     await wait_for(() => session.document.get_model_by_name("src") !== source,
                    "re-pulled document");
     const pulled = session.document.get_model_by_name("src");
@@ -146,6 +148,16 @@ RECONNECT_SCENARIO_JS = """async ([fix, token, ack, first_doc, patch_header, sec
         errors,
     };
 }"""
+
+
+def messages(frames: list) -> list[tuple[str, dict]]:
+    """(msgtype, content) of each Bokeh message in a socket's parsed frames."""
+    found, at = [], 0
+    while at < len(frames):
+        header, content = frames[at], frames[at + 2]
+        found.append((header["msgtype"], content))
+        at += 3 + 2 * header.get("num_buffers", 0)
+    return found
 
 
 def pull_reply_frames(doc) -> list:
@@ -189,13 +201,15 @@ def test_a_reconnection_reads_frames_afresh_repulls_arrays_and_sends_kept_change
         page.close()
 
     assert result["sent_before_ack"] == []  # nothing before the server said it is ready
-    sent = result["sent_after_ack"]
-    assert [frame["msgtype"] for frame in sent[0::3]] == ["PATCH-DOC", "PULL-DOC-REQ"]
-    (event,) = sent[2]["events"]
+    (kept, kept_content), (request, _) = messages(result["sent_after_ack"])
+    assert (kept, request) == ("PATCH-DOC", "PULL-DOC-REQ")
+    (event,) = kept_content["events"]
     assert event["attr"] == "tags" and event["new"] == ["changed while down"]
     assert result["y"] == [4.0, 5.0, 6.0]  # the server's arrays, from the binary buffers
     # then only BokehJS's own "reconnected" event: the re-pulled document is not echoed
-    after = [event for frame in result["sent_after_pull"][2::3] for event in frame["events"]]
-    assert [(event["kind"], event["msg_data"]["name"]) for event in after] == [
-        ("MessageSent", "client_reconnected")]
+    after = []
+    for msgtype, content in messages(result["sent_after_pull"]):
+        events = content["events"] if msgtype == "PATCH-DOC" else [{"kind": msgtype}]
+        after += [(event["kind"], event.get("msg_data", {}).get("name")) for event in events]
+    assert after == [("MessageSent", "client_reconnected")]
     assert result["errors"] == []
