@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 serve: $(STAMP)
-	$(VENV)/bin/panel serve dashboard/app.py --port $(PORT) --auth-module dashboard/hosts.py --static-dirs docs=docs --allow-websocket-origin localhost:$(PORT) --allow-websocket-origin 127.0.0.1:$(PORT)
+	$(VENV)/bin/panel serve dashboard/app.py --port $(PORT) --auth-module dashboard/hosts.py --static-dirs docs=docs --session-token-expiration 86400 --allow-websocket-origin localhost:$(PORT) --allow-websocket-origin 127.0.0.1:$(PORT)
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

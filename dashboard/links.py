@@ -380,36 +380,79 @@ RELOAD_MARKER = "dashboard-reload-marker"
 """Text of the marker pane: how the browser finds this page's document and, after a
 reconnect, tells a live session (marker still there) from a new empty one (marker gone)."""
 
+GIVE_UP_RECONNECTING_S = 15
+"""Seconds a page tries to reconnect to its session before it asks whether the server is up
+and, if it is, reloads itself (a new session from its URL, the results carried over)."""
+
 RELOAD_WHEN_SESSION_LOST_JS = f"""
 (() => {{
+  const carry = "__CARRY__";  // this session's results token (dashboard.carry), or ""
   const has_marker = (doc) => [...doc._all_models.values()].some(
     (m) => typeof m.text === "string" && m.text.includes("{RELOAD_MARKER}"));
+  const reload_here = () => {{
+    const url = new URL(window.location.href);
+    if (carry) {{ url.searchParams.set("carry", carry); }}
+    window.location.replace(url.href);
+  }};
+  const script = document.querySelector('script[src*="static/js/bokeh"]');
+  const probe_url = script ? new URL(script.src, window.location.href).href : null;
   const docs = (window.Bokeh && Bokeh.documents) || [];
   for (const doc of docs) {{
     if (doc.__dashboard_reload_watch === true || !has_marker(doc)) {{ continue; }}
     doc.__dashboard_reload_watch = true;
+    let lost_at = null;
+    doc.on_event("connection_lost", () => {{
+      // Bokeh retries by itself; the server refuses a session's token once it has expired
+      // (--session-token-expiration), so a page whose connection dropped after that would
+      // retry for ever. Once the server answers again, such a page starts a new session.
+      if (lost_at !== null) {{ return; }}
+      lost_at = Date.now();
+      const probe = () => {{
+        if (lost_at === null || probe_url === null) {{ return; }}
+        if (Date.now() - lost_at < {GIVE_UP_RECONNECTING_S * 1000}) {{
+          setTimeout(probe, 1000);
+          return;
+        }}
+        fetch(probe_url, {{method: "HEAD", cache: "no-store"}}).then(
+          (answer) => {{ if (answer.ok && lost_at !== null) {{ reload_here(); }}
+                        else {{ setTimeout(probe, 2000); }} }},
+          () => setTimeout(probe, 2000));  // the server is down: wait for it
+      }};
+      setTimeout(probe, 1000);
+    }});
     doc.on_event("client_reconnected", () => {{
+      lost_at = null;
       // Reconnected to a live session: the document still holds this page. To a restarted
       // server: Bokeh made a new, empty session and re-pulled it; the page reloads, and its
       // new session restores the settings from the URL (always current).
       const check = (tries) => {{
         if (has_marker(doc)) {{ return; }}
         if (tries > 0) {{ setTimeout(() => check(tries - 1), 500); return; }}
-        window.location.reload();
+        reload_here();
       }};
       setTimeout(() => check(4), 500);
     }});
   }}
 }})();
 """
+"""The marker pane's script; ``__CARRY__`` is replaced by the session's results token."""
 
 
-def reload_when_session_lost() -> pn.pane.HTML:
-    """An invisible pane whose script watches its page's document: when the page
-    reconnects (``pn.config.reconnect``) to a server that no longer has its session (a
-    restart), the browser reloads the page from its URL instead of showing the empty
-    session Bokeh made for it. A reconnect to a live session changes nothing."""
+def reload_when_session_lost(carry_token: str | None = None) -> pn.pane.HTML:
+    """An invisible pane whose script watches its page's document and gets the page a
+    working session again when its own is out of reach:
+
+    - the page reconnects (``pn.config.reconnect``) to a server that no longer has its
+      session (a restart): Bokeh shows the empty session it made; the page reloads instead;
+    - the page cannot reconnect for ``GIVE_UP_RECONNECTING_S`` while the server answers (its
+      session token expired: Bokeh's default lifetime is 300 s, so any page open for five
+      minutes could never reconnect after a drop): the page reloads.
+
+    Either way the new session restores the settings from the URL and, with
+    ``carry_token`` (``dashboard.carry``), takes the old session's results over if the
+    server still has them. A reconnection to a live session changes nothing."""
+    script = RELOAD_WHEN_SESSION_LOST_JS.replace("__CARRY__", carry_token or "")
     return pn.pane.HTML(
-        f'<span class="{RELOAD_MARKER}"></span><script>{RELOAD_WHEN_SESSION_LOST_JS}</script>',
+        f'<span class="{RELOAD_MARKER}"></span><script>{script}</script>',
         height=0, margin=0, sizing_mode="stretch_width", css_classes=["reload-marker"],
     )

@@ -170,7 +170,7 @@ class DashboardApp(pn.viewable.Viewer):
         self.downloads = DownloadsCard(state)
         self.intro = intro_card(collapsed=self.restored.intro == INTRO_CLOSED)
         self.copy_button = copy_link_button()
-        self.reload_marker = reload_when_session_lost()
+        self.reload_marker = reload_when_session_lost(self.carry_token)
         self.reset_button = pn.widgets.Button(
             label="Reset", color="light", width=100, css_classes=["reset-button"],
             description="Every setting (design, bump, road, problem, optimiser) back to "

@@ -95,6 +95,7 @@ def panel_serve_command(port: int, app: str = "dashboard/app.py") -> list[str]:
         "--allow-websocket-origin", f"127.0.0.1:{port}",
         "--auth-module", "dashboard/hosts.py",
         "--static-dirs", "docs=docs",
+        "--session-token-expiration", "86400",  # as the Procfile: a page may reconnect later
     ]
 
 

@@ -82,6 +82,8 @@ def test_serve_options_for_hosts_session_cleanup_and_health_are_set():
     lifetime = int(option(arguments, "--unused-session-lifetime"))
     assert 0 < check <= lifetime
     assert 0 < int(option(arguments, "--keep-alive")) < 55_000  # under common proxy timeouts
+    # a page may reconnect to its session long after it opened (Bokeh's default: 300 s)
+    assert int(option(arguments, "--session-token-expiration")) >= 8 * 3600
     assert "--liveness" in arguments
     # the options are real panel serve options (an unknown one would make it exit)
     help_text = subprocess.run(

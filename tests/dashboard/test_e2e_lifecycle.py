@@ -286,6 +286,54 @@ def test_a_websocket_dropped_in_the_middle_of_a_message_reconnects_and_works(bro
         context.close()
 
 
+@pytest.mark.timeout(600)
+def test_a_page_whose_session_token_expired_reloads_itself_with_its_settings_and_run(browser):
+    """Bokeh refuses a reconnection once the page's session token has expired (300 s by
+    default, for a bare ``panel serve``): a page open that long whose websocket drops would
+    retry for ever. It reloads itself instead once the server answers (dashboard/links.py):
+    a new session, the settings from its URL and the finished run taken over
+    (dashboard/carry.py), and changes work again. Here the token lives 8 s."""
+    port = free_port()
+    url = f"http://127.0.0.1:{port}/app"
+    process = start_server(panel_serve_command(port) + ["--session-token-expiration", "8"], url)
+    context, page = new_page(browser)
+    routes = []
+    page.route_web_socket("**/app/ws*", lambda ws: routes.append((ws, ws.connect_to_server())))
+    ga = QuarterCar.preset("sun2007_ga")
+    try:
+        loaded = time.monotonic()
+        page.goto(f"{url}?pso_n=6&pso_it=10&pso_seed=3", timeout=LOAD_TIMEOUT_MS)
+        page.wait_for_function(READY_JS, timeout=LOAD_TIMEOUT_MS)
+        page.get_by_role("button", name="Sun 2007 GA").click()
+        page.wait_for_function(
+            f"() => new URLSearchParams(window.location.search).get('ks') === '{ga.ks:.1f}'",
+            timeout=UPDATE_TIMEOUT_MS)
+        open_tab(page, "Optimisation")
+        page.get_by_role("button", name="▶ Run").click()
+        page.get_by_text("Finished after 10 iterations").wait_for(timeout=UPDATE_TIMEOUT_MS)
+        time.sleep(max(0.0, loaded + 9.0 - time.monotonic()))  # the page's token has expired
+        page.evaluate("() => { window.__old_page = true; }")
+        page_side, server_side = routes[0]
+        page_side.close(code=1006, reason="dropped")
+        server_side.close()
+        page.wait_for_function("() => window.__old_page === undefined",
+                               timeout=UPDATE_TIMEOUT_MS)  # reloaded by itself
+        page.get_by_text("This session's last run: 10 iterations").wait_for(
+            timeout=UPDATE_TIMEOUT_MS)
+        assert "carry" not in page.url and f"ks={ga.ks:.1f}" in page.url
+        open_tab(page, "Time domain")
+        reference = reference_max_dtl_kn("sun2007_ga")
+        page.wait_for_function(f"() => Math.abs(({MAX_DTL_JS})() - {reference}) < 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)
+        page.get_by_role("button", name="Paper PSO").click()  # the new session works
+        page.wait_for_function(f"() => ({MAX_DTL_JS})() < {reference} - 5",
+                               timeout=UPDATE_TIMEOUT_MS)
+        assert page.errors == []
+    finally:
+        context.close()
+        stop_server(process)
+
+
 @pytest.mark.timeout(300)
 def test_sigterm_stops_the_runs_and_exits_within_two_seconds_quietly():
     """A platform's SIGTERM (a restart, a deploy): the server ends its cluster's worker
