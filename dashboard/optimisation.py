@@ -321,6 +321,14 @@ class OptimisationView(pn.viewable.Viewer):
         )
         self.reading_widget.param.watch(self._on_reading_selected, "value")
         self.reading_text = pn.pane.Markdown("", margin=(0, 10), styles={"font-size": "0.9em"})
+        problem = state.problem
+        self.problem_text = pn.pane.Markdown(
+            pn.bind(lambda *_: self._problem_caption(),
+                    *[problem.bump.param[n] for n in ("half_height", "length", "speed", "start")],
+                    *[problem.road.param[n] for n in ("G", "n", "speed")],
+                    problem.param.mb, problem.param.mw),
+            margin=(0, 10), styles={"font-size": "0.9em"}, css_classes=["problem-text"],
+        )
         problem_widgets = {name: {"name": label} for name, label in BOUNDS_WIDGETS.items()}
         problem_widgets.update(
             objective={"name": "Objective (minimised)", "options": objective_options()},
@@ -354,6 +362,18 @@ class OptimisationView(pn.viewable.Viewer):
         )
         self._on_reading_changed()
 
+    def _problem_caption(self) -> str:
+        """What a run optimises over: the sidebar's bump, road and masses (the problem's)."""
+        problem = self.state.problem
+        bump, road = problem.bump, problem.road
+        return (
+            f"Over the sidebar's bump (a = {bump.half_height * 1e3:.1f} mm, d = "
+            f"{bump.length:g} m, {bump.speed * 3.6:.2f} km/h, t0 = {bump.start:g} s) and "
+            f"random road (G = {road.G * 1e6:.4g}·10⁻⁶ m^(3−n), n = {road.n:g}, "
+            f"{road.speed * 3.6:.0f} km/h), m_b = {problem.mb:,.0f} kg, m_w = "
+            f"{problem.mw:,.0f} kg."
+        )
+
     def _build_layout(self) -> pn.viewable.Viewable:
         controls = pn.Column(
             pn.pane.Markdown("#### Algorithm", margin=(0, 10)),
@@ -362,6 +382,7 @@ class OptimisationView(pn.viewable.Viewer):
             self._settings["ga"],
             self.budget_text,
             pn.pane.Markdown("#### Problem", margin=(0, 10)),
+            self.problem_text,
             self.reading_widget,
             self.reading_text,
             self.problem_widgets,

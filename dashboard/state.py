@@ -22,7 +22,9 @@ class AppState(param.Parameterized):
     """Everything a session's views read and write.
 
     The sub-objects are created per instance (never shared between sessions) and are
-    updated in place (``car.param.update(...)``), so widgets bound to them stay bound.
+    updated in place (``car.param.update(...)``), so widgets bound to them stay bound. The
+    optimisation problem made here optimises what the page shows: its bump and random road
+    ARE the state's (one object each), and its masses follow the car's.
     """
 
     car = param.ClassSelector(class_=QuarterCar, doc="The quarter-car design being inspected.")
@@ -65,15 +67,24 @@ class AppState(param.Parameterized):
         params.setdefault("car", QuarterCar())
         params.setdefault("bump", Bump())
         params.setdefault("road", RandomRoad())
-        params.setdefault("problem", SuspensionProblem())
+        own_problem = "problem" not in params
+        if own_problem:  # the optimisers work on the sidebar's bump, road and masses
+            car = params["car"]
+            params["problem"] = SuspensionProblem(bump=params["bump"], road=params["road"],
+                                                  mb=car.mb, mw=car.mw)
         params.setdefault("pso", ParticleSwarm())
         params.setdefault("ga", GeneticAlgorithm())
         run_service = params.pop("run_service", None)
         super().__init__(**params)
+        if own_problem:
+            self.car.param.watch(self._masses_to_problem, ["mb", "mw"])
         self.run_service = run_service
         """Where optimiser runs execute: a ``model.optimise.service.RunService``, a callable
         returning one (the served app's cluster, maybe still starting), or None to run on a
         thread of this process (tests, notebooks)."""
+
+    def _masses_to_problem(self, *_events) -> None:
+        self.problem.param.update(mb=self.car.mb, mw=self.car.mw)
 
     @property
     def optimizer(self) -> ParticleSwarm | GeneticAlgorithm:

@@ -234,3 +234,25 @@ def test_switching_the_algorithm_switches_the_settings_shown():
     view.state.algorithm = "ga"
     assert view._settings["ga"].visible and not view._settings["pso"].visible
     assert f"{requested_evaluations(view.state.ga):,}" in view.budget_text.object
+
+
+def test_a_run_optimises_over_the_sidebars_bump_and_masses_and_says_so():
+    """The optimisers work on what the page shows: the sidebar's bump (here 20 km/h, ten times
+    the paper's speed: about twice the tyre load) and body mass, not the paper's defaults
+    (a reviewer's run at 20 km/h reported the 3.08 km/h optimum, 7.47 kN)."""
+    from model.objective import max_abs_dtl
+    from model.road import Bump
+
+    view = small_view()
+    state = view.state
+    state.bump.speed = 20.0 / 3.6
+    state.car.mb = 4000.0
+    assert "20.00 km/h" in view.problem_text.object and "m_b = 4,000 kg" in view.problem_text.object
+    run_to_end(view)
+    result = state.result
+    x = result.x
+    reference = max_abs_dtl([[x["kt"], x["ks"], x["cs"]]], Bump(speed=20.0 / 3.6),
+                            mb=4000.0, mw=state.car.mw)[0]
+    assert result.fun == pytest.approx(reference, rel=1e-9)
+    paper_bump = max_abs_dtl([[x["kt"], x["ks"], x["cs"]]], Bump(), mb=4450.0, mw=550.0)[0]
+    assert reference > 1.5 * paper_bump  # the run really saw the faster bump
