@@ -128,10 +128,13 @@ class GeneticAlgorithm(Optimizer):
         default=0.9, bounds=(0.0, 1.0), doc="Probability that a pair of parents is crossed."
     )
     eta_crossover = param.Number(
-        default=15.0, bounds=(0.0, None), softbounds=(1.0, 50.0), doc="SBX distribution index."
+        default=15.0, bounds=(0.0, 1000.0), softbounds=(1.0, 50.0),
+        doc="SBX distribution index (at most 1000: children then equal their parents to "
+        "0.1 %, so more is a typing error).",
     )
     blend_alpha = param.Number(
-        default=0.5, bounds=(0.0, None), softbounds=(0.0, 1.0), doc="BLX-alpha extension."
+        default=0.5, bounds=(0.0, 10.0), softbounds=(0.0, 1.0),
+        doc="BLX-alpha extension (at most 10 times the parents' spread).",
     )
     mutation = param.Selector(
         objects=["polynomial", "gaussian"],
@@ -146,15 +149,16 @@ class GeneticAlgorithm(Optimizer):
     )
     eta_mutation = param.Number(
         default=20.0,
-        bounds=(0.0, None),
+        bounds=(0.0, 1000.0),
         softbounds=(1.0, 100.0),
-        doc="Polynomial-mutation distribution index.",
+        doc="Polynomial-mutation distribution index (at most 1000, as SBX's).",
     )
     mutation_sigma = param.Number(
         default=0.1,
-        bounds=(0.0, None),
+        bounds=(0.0, 10.0),
         softbounds=(0.0, 0.5),
-        doc="Gaussian-mutation standard deviation, as a fraction of each variable's range.",
+        doc="Gaussian-mutation standard deviation, as a fraction of each variable's range "
+        "(at most 10 ranges: every step is then clipped to the bounds).",
     )
 
     def iteration_budget(self) -> int:

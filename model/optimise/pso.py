@@ -109,6 +109,16 @@ def inertia_weight(
     return W_start + (W_end - W_start) * (iteration - 1) / (n_iterations - 1)
 
 
+MAX_INERTIA = 2.0
+"""Largest inertia weight W accepted: a swarm with W > 1 accelerates without bound (only the
+velocity clamp holds it); 2 is already far past any use, so more is a typing error."""
+
+MAX_ACCELERATION = 4.0
+"""Largest c1 or c2 accepted: the usual values are 1.5-2 (Clerc and Kennedy's constriction
+equivalent: 1.49618); a particle pulled with 4 or more overshoots its attractor by more than
+its distance at every step (Kennedy and Eberhart's 'explosion')."""
+
+
 class ParticleSwarm(Optimizer):
     """Global-best PSO (paper Eq. (5)) with feasibility rules or a penalty for constraints.
 
@@ -138,25 +148,30 @@ class ParticleSwarm(Optimizer):
         doc="Inertia weight: 'constant' W, or 'linear' from W_start to W_end.",
     )
     W = param.Number(
-        default=0.7298, bounds=(0.0, None), softbounds=(0.0, 1.2), doc="Constant inertia weight."
+        default=0.7298, bounds=(0.0, MAX_INERTIA), softbounds=(0.0, 1.2),
+        doc="Constant inertia weight (at most 2: above 1 the velocities grow at every step, "
+        "held only by the velocity clamp)."
     )
     W_start = param.Number(
-        default=0.9, bounds=(0.0, None), softbounds=(0.0, 1.2), doc="Linear inertia: first W."
+        default=0.9, bounds=(0.0, MAX_INERTIA), softbounds=(0.0, 1.2),
+        doc="Linear inertia: first W (at most 2, as W)."
     )
     W_end = param.Number(
-        default=0.4, bounds=(0.0, None), softbounds=(0.0, 1.2), doc="Linear inertia: last W."
+        default=0.4, bounds=(0.0, MAX_INERTIA), softbounds=(0.0, 1.2),
+        doc="Linear inertia: last W (at most 2, as W)."
     )
     c1 = param.Number(
         default=1.49618,
-        bounds=(0.0, None),
+        bounds=(0.0, MAX_ACCELERATION),
         softbounds=(0.0, 3.0),
-        doc="Cognitive acceleration coefficient (pull to the personal best).",
+        doc="Cognitive acceleration coefficient (pull to the personal best; at most 4: "
+        "beyond, the particles overshoot their bests further at every step).",
     )
     c2 = param.Number(
         default=1.49618,
-        bounds=(0.0, None),
+        bounds=(0.0, MAX_ACCELERATION),
         softbounds=(0.0, 3.0),
-        doc="Social acceleration coefficient (pull to the global best).",
+        doc="Social acceleration coefficient (pull to the global best; at most 4, as c1).",
     )
     velocity_clamp = param.Number(
         default=1.0,

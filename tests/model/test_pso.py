@@ -297,3 +297,22 @@ def test_paper_problem_70_by_2000_beats_the_paper_design():
     for name in ("kt", "ks", "cs"):
         low, high = getattr(problem, f"{name}_bounds")
         assert low <= result.x[name] <= high
+
+
+@pytest.mark.parametrize("name, value", [("W", 1e30), ("W", 2.01), ("W_start", 1e30),
+                                         ("W_end", 3.0), ("c1", 1e30), ("c2", 4.5)])
+def test_absurd_swarm_coefficients_are_refused_with_their_range(name, value):
+    """A careless W = 1e30 or c1 = 1e30 ran, its swarm pinned to the corners of the box
+    (found by a reviewer); the largest sensible values are refused above, by name."""
+    with pytest.raises(ValueError, match=rf"ParticleSwarm\.{name}' must be at most"):
+        ParticleSwarm(**{name: value})
+    ParticleSwarm(**{name: 2.0 if name.startswith("W") else 4.0})  # the limits themselves
+
+
+@pytest.mark.parametrize("name, value", [("eta_crossover", 1e30), ("eta_mutation", 1001.0),
+                                         ("blend_alpha", 1e30), ("mutation_sigma", 11.0)])
+def test_absurd_ga_operator_settings_are_refused(name, value):
+    from model.optimise.ga import GeneticAlgorithm
+
+    with pytest.raises(ValueError, match=rf"GeneticAlgorithm\.{name}' must be at most"):
+        GeneticAlgorithm(**{name: value})
