@@ -43,39 +43,49 @@ def results_of(state) -> dict:
             if getattr(state, name, None) is not None}
 
 
+@dataclass(frozen=True)
+class Claimed:
+    """What a new page takes over: ``results`` (name -> object) and the ``running`` work of
+    the old page (e.g. "the optimisation run"), which its reload stopped."""
+
+    results: dict = field(default_factory=dict)
+    running: tuple = ()
+
+
 @dataclass
 class ResultCarry:
     """Tokens of live sessions' states, and the results of destroyed ones for a while."""
 
-    live: dict = field(default_factory=dict)
+    live: dict = field(default_factory=dict)  # token -> (state, running() -> names)
     kept: dict = field(default_factory=dict)  # token -> (expires at, results)
 
-    def register(self, state) -> str:
-        """A new token for ``state`` (a live session's ``AppState``)."""
+    def register(self, state, running=None) -> str:
+        """A new token for ``state`` (a live session's ``AppState``); ``running()`` names
+        what the session is computing (for the new page to say it was stopped)."""
         self._expire()
         token = secrets.token_urlsafe(16)
-        self.live[token] = state
+        self.live[token] = (state, running or tuple)
         return token
 
     def release(self, token: str) -> None:
         """The session of ``token`` is gone: keep its results (if any) for ``KEEP_S``."""
-        state = self.live.pop(token, None)
+        state, _running = self.live.pop(token, (None, None))
         results = results_of(state) if state is not None else {}
         if results:
             self.kept[token] = (time.monotonic() + KEEP_S, results)
         self._expire()
 
-    def claim(self, token: str | None) -> dict:
-        """The results registered under ``token`` (name -> object; empty if the token is
-        unknown, used or expired). A token is claimed once."""
+    def claim(self, token: str | None) -> Claimed:
+        """What was registered under ``token`` (nothing if the token is unknown, used or
+        expired). A token is claimed once."""
         self._expire()
         if not token:
-            return {}
-        state = self.live.pop(token, None)
+            return Claimed()
+        state, running = self.live.pop(token, (None, None))
         if state is not None:
-            return results_of(state)
+            return Claimed(results_of(state), tuple(running()))
         _expires, results = self.kept.pop(token, (None, {}))
-        return results
+        return Claimed(results)
 
     def _expire(self) -> None:
         now = time.monotonic()
@@ -93,12 +103,12 @@ def served_carry() -> ResultCarry | None:
     return pn.state.as_cached(CACHE_KEY, ResultCarry)
 
 
-def take_over(state, carry: ResultCarry, token: str | None) -> list[str]:
-    """Put the results claimed with ``token`` into ``state``; the names taken over."""
-    results = carry.claim(token)
-    if results:
-        state.param.update(**results)
-    return sorted(results)
+def take_over(state, carry: ResultCarry, token: str | None) -> Claimed:
+    """Put the results claimed with ``token`` into ``state``; what was claimed."""
+    claimed = carry.claim(token)
+    if claimed.results:
+        state.param.update(**claimed.results)
+    return claimed
 
 
 def switch_url_js(token: str | None) -> str:

@@ -265,6 +265,7 @@ class OptimisationView(pn.viewable.Viewer):
         self.swarm = SwarmFigure.build(self.state.problem)
         self.replay = SwarmReplay.build(self.convergence, self.swarm)
         self._own_result = None  # the last result this view's run published
+        self.stopped_unwatched = False  # whether the last run was stopped for want of a page
         self._build_widgets()
         self._layout = self._build_layout()
         self.state.problem.param.watch(self._on_problem_change, list(self.state.problem.param))
@@ -485,6 +486,7 @@ class OptimisationView(pn.viewable.Viewer):
             return False
         self._run_objective = problem.objective
         self._run_iterations = optimizer.iteration_budget()
+        self.stopped_unwatched = False
         self._run_problem = problem
         on_page(partial(self._reset_figures, problem))
         self.progress_bar.param.update(value=0, max=max(self._run_iterations, 1))
@@ -544,6 +546,7 @@ class OptimisationView(pn.viewable.Viewer):
         self._run.stop()
         self._poller.stop()
         self.running = False
+        self.stopped_unwatched = True  # a page that replaces this one says so
         return True
 
     def _show_position(self, run: BackgroundRun) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import panel as pn
 import param
 
-from dashboard.carry import CARRY_KEY, served_carry, take_over
+from dashboard.carry import CARRY_KEY, Claimed, served_carry, take_over
 from dashboard.controls import ControlsView
 from dashboard.design_card import DesignCardView
 from dashboard.downloads import DownloadsCard
@@ -48,6 +48,12 @@ CARRIED_LABELS = {
     "sensitivity_result": "the sensitivity analysis",
 }
 """How the notice after a theme switch names each result it kept."""
+
+RUNNING_LABELS = {
+    "Optimisation": "the optimisation run", "Trade-off": "the trade-off run",
+    "Table 1": "the Table 1 sweep", "Paper check": "the paper check",
+}
+"""How the notice after a reload names the work the reload stopped."""
 
 TAB_VIEWS = {
     "Time domain": TimeDomainView,
@@ -207,26 +213,41 @@ class DashboardApp(pn.viewable.Viewer):
         self.link.write()  # the URL from the state: a carry token is never shown or copied
 
     # -- a theme switch's results --------------------------------------------------------
-    def _take_over_results(self) -> list[str]:
-        """Served: take over the results of the page this one replaced in a theme switch
-        (its link's ``carry`` token, see ``dashboard.carry``), and register this session's
-        state for its own switches. Returns the names of the results taken over."""
+    def _take_over_results(self) -> Claimed:
+        """Served: take over the results of the page this one replaced (a theme switch, or
+        a page that could not reconnect: its link's ``carry`` token, see
+        ``dashboard.carry``), and register this session's state for its own reloads."""
         self.carry_token = None
         carry = served_carry()
         if carry is None or self.location is None:
-            return []
+            return Claimed()
         token = parse_query_string(self.location.search or "").get(CARRY_KEY)
-        taken = take_over(self.state, carry, token)
-        self.carry_token = carry.register(self.state)
+        claimed = take_over(self.state, carry, token)
+        self.carry_token = carry.register(self.state, running=self._running)
         pn.state.on_session_destroyed(
             lambda _context, token=self.carry_token: carry.release(token))
-        return taken
+        return claimed
+
+    def _running(self) -> list[str]:
+        """What this page is computing now, or stopped when its page went away (the
+        optimisation run stops about a second after the page's connection closes, before a
+        reloaded page is built)."""
+        views = getattr(self, "_views", {})
+        return [RUNNING_LABELS.get(title, title) for title, view in views.items()
+                if getattr(view, "running", False) or getattr(view, "stopped_unwatched", False)]
 
     def _say_carried(self) -> None:
-        if not self.carried or pn.state.notifications is None:
+        notifications = pn.state.notifications
+        if notifications is None:
             return
-        names = ", ".join(CARRIED_LABELS.get(name, name) for name in self.carried)
-        pn.state.notifications.info(f"Kept across the theme switch: {names}.", duration=8000)
+        if self.carried.results:
+            names = ", ".join(CARRIED_LABELS.get(name, name) for name in self.carried.results)
+            notifications.info(f"Kept across the reload: {names}.", duration=8000)
+        if self.carried.running:
+            going = ", ".join(self.carried.running)
+            self.state.message = (
+                f"The page reloaded while {going} was going, which stopped it; its settings "
+                "are kept: press Run to start it again.")
 
     # -- the link ----------------------------------------------------------------------
     def _page_values(self) -> tuple[str | None, bool, str | None, bool]:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import dashboard.carry as carry_module
-from dashboard.carry import ResultCarry, results_of, switch_url_js, take_over
+from dashboard.carry import Claimed, ResultCarry, results_of, switch_url_js, take_over
 from dashboard.optimisation import OptimisationView
 from dashboard.state import AppState
 from dashboard.table1 import Table1View
@@ -30,10 +30,16 @@ def test_a_live_sessions_results_are_claimed_once_by_its_token(run_result):
     assert len(token) >= 20 and token != other  # random, unguessable
     old.result = run_result
     new = AppState()
-    assert take_over(new, carry, token) == ["result"]
+    assert take_over(new, carry, token) == Claimed({"result": run_result})
     assert new.result is run_result and new.sweep_result is None
-    assert carry.claim(token) == {}  # used: a second page gets nothing
-    assert carry.claim("not-a-token") == {} and carry.claim(None) == {}
+    assert carry.claim(token) == Claimed()  # used: a second page gets nothing
+    assert carry.claim("not-a-token") == Claimed() and carry.claim(None) == Claimed()
+
+
+def test_the_new_page_learns_what_the_reload_stopped():
+    carry = ResultCarry()
+    token = carry.register(AppState(), running=lambda: ["the optimisation run"])
+    assert carry.claim(token) == Claimed({}, ("the optimisation run",))
 
 
 def test_a_destroyed_session_keeps_only_results_and_only_for_a_while(run_result, monkeypatch):
@@ -51,11 +57,11 @@ def test_a_destroyed_session_keeps_only_results_and_only_for_a_while(run_result,
     clock[0] += carry_module.KEEP_S - 1
     late = carry.register(AppState())  # any use sweeps the expired ones
     assert token in carry.kept
-    assert carry.claim(token) == {"result": run_result}
+    assert carry.claim(token) == Claimed({"result": run_result})
     token = carry.register(with_run)
     carry.release(token)
     clock[0] += carry_module.KEEP_S + 1
-    assert carry.claim(token) == {}  # expired
+    assert carry.claim(token) == Claimed()  # expired
     carry.release(late)
     assert carry.kept == {}
 

@@ -10,7 +10,8 @@
    own accessibility tree), and a slider's value text is its box's value.
 4. The replay's spinner buttons are named after their spinners (in the offline snapshot).
 5. A theme switch after a run keeps the run: the reloaded page shows its result and replay,
-   and its address carries no token (a copied link never carries results).
+   and its address carries no token (a copied link never carries results); during a run, the
+   new page says the run was stopped.
 """
 
 from __future__ import annotations
@@ -202,7 +203,7 @@ def test_a_theme_switch_after_a_run_keeps_the_run(browser, dashboard_url):
         kept = page.get_by_text("This session's last run: 40 iterations")
         kept.wait_for(timeout=UPDATE_TIMEOUT_MS)
         assert f"best {best}" in kept.first.inner_text()
-        page.get_by_text("Kept across the theme switch: the optimisation run").first.wait_for(
+        page.get_by_text("Kept across the reload: the optimisation run").first.wait_for(
             timeout=UPDATE_TIMEOUT_MS)
         page.get_by_role("button", name="▶ Play").wait_for(timeout=UPDATE_TIMEOUT_MS)
         assert page.evaluate(BODY_BACKGROUND_JS) == "rgb(24, 24, 24)"
@@ -214,6 +215,26 @@ def test_a_theme_switch_after_a_run_keeps_the_run(browser, dashboard_url):
         page.wait_for_function(NEW_PAGE_JS, timeout=LOAD_TIMEOUT_MS)
         page.get_by_role("button", name="▶ Run", exact=True).wait_for(timeout=UPDATE_TIMEOUT_MS)
         assert page.get_by_text("This session's last run").count() == 0
+        assert page.errors == [] and page.foreign == []
+    finally:
+        context.close()
+
+
+def test_a_theme_switch_during_a_run_says_the_run_was_stopped(browser, dashboard_url):
+    """Switching the theme reloads the page, which stops a run that is going: the new page
+    says so (it lost the run silently: the tab just said "Ready.")."""
+    context, page = open_page(browser, f"{dashboard_url}?pso_n=70&pso_it=28000")
+    try:
+        open_tab(page, "Optimisation")
+        page.get_by_role("button", name="▶ Run", exact=True).click()
+        page.get_by_text(re.compile(r"Iteration \d[\d,]* / 28,000")).first.wait_for(
+            timeout=UPDATE_TIMEOUT_MS)
+        page.evaluate("() => { window.__before_switch = true; }")
+        page.locator(".theme-select select").select_option(label="Dark")
+        page.wait_for_function(NEW_PAGE_JS, timeout=LOAD_TIMEOUT_MS)
+        page.get_by_text("The page reloaded while the optimisation run was going, which "
+                         "stopped it").wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert query(page)["pso_it"] == "28000"
         assert page.errors == [] and page.foreign == []
     finally:
         context.close()
