@@ -117,3 +117,42 @@ def test_a_remote_nsga2_run_streams_its_fronts_and_gives_the_in_process_result(s
     np.testing.assert_array_equal(last.front.F, local.front.F)
     np.testing.assert_array_equal(remote.front.X, local.front.X)
     assert remote.history["hypervolume"] == local.history["hypervolume"]
+
+
+def test_a_slow_scheduler_does_not_hold_the_run_and_loses_no_iteration():
+    """Each put into a run's queue is a round trip to the scheduler (in the web process with
+    a local cluster). With the puts on their own thread, a put that hangs does not hold the
+    run: every send returns while the first put is still waiting, the batches that piled up
+    go out merged, in order, and close() delivers the last one."""
+    import pickle
+
+    from model.optimise.service import BatchSender, ProgressBatch, merge_batches
+
+    class StuckQueue:
+        """A queue whose first put waits until the test lets it go."""
+
+        def __init__(self):
+            self.items, self.entered, self.release = [], threading.Event(), threading.Event()
+
+        def put(self, item):
+            self.entered.set()
+            assert self.release.wait(60)
+            self.items.append(item)
+
+    queue = StuckQueue()
+    sender = BatchSender(queue)
+    sender.send(ProgressBatch((1,), (1.0,), (2.0,), latest=None, population=7))
+    assert queue.entered.wait(60)  # the first put is on its way, and stuck
+    for i in range(2, 21):  # the run goes on: none of these waits for the stuck put
+        sender.send(ProgressBatch((i,), (float(i),), (2.0 * i,),
+                                  latest=None if i < 20 else "p", population=7))
+    assert queue.items == []
+    queue.release.set()
+    sender.close()
+    received = [pickle.loads(item) for item in queue.items]
+    assert len(received) == 2  # the first alone, the nineteen that piled up in one message
+    merged = merge_batches(received)
+    assert merged.iterations == tuple(range(1, 21))
+    assert merged.best == tuple(float(i) for i in range(1, 21))
+    assert merged.mean_feasible == tuple(2.0 * i for i in range(1, 21))
+    assert merged.latest == "p" and merged.population == 7
