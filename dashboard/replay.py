@@ -333,7 +333,9 @@ return text;
 
 # Bokeh's spinner draws its up and down buttons with no text: once the spinner shows its
 # value (this formatter runs then) or its title changes, the buttons get names from its title
-# ("Increase Speed (iterations/s)"), so a screen reader says what they do.
+# ("Increase Speed (iterations/s)"), so a screen reader says what they do; and its box gets a
+# check of what is typed (a refusal in the status line names the spinner, the text, the range
+# and the value kept).
 NAME_SPIN_BUTTONS_JS = FIND_VIEW_JS + """
 setTimeout(() => {
     const view = find_view(spinner);
@@ -346,6 +348,30 @@ setTimeout(() => {
             button.setAttribute("title", verb + " " + spinner.title);
         }
     }
+    // A typed value must be a whole number in the spinner's range: Bokeh takes "abc" or an
+    // empty box as no value (the replay then crawls) and leaves "1e30" shown but unused.
+    const input = root.querySelector("input");
+    if (input == null || input.__dashboard_guard === true) { return; }
+    input.__dashboard_guard = true;
+    let kept = spinner.value;
+    let typed_text = null;  // what was typed: Bokeh may rewrite the box before "change"
+    input.addEventListener("input", () => { typed_text = input.value; });
+    input.addEventListener("change", () => {
+        const text = (typed_text ?? input.value).trim();
+        typed_text = null;
+        const typed = text === "" ? NaN : Number(text);
+        if (Number.isInteger(typed) && typed >= spinner.low && typed <= spinner.high) {
+            kept = typed;
+            if (spinner.value !== typed) { spinner.value = typed; }
+            return;
+        }
+        spinner.value = kept;
+        input.value = String(kept);
+        if (status != null) {
+            status.text = `${spinner.title}: "${text}" refused: a whole number from ` +
+                `${spinner.low} to ${spinner.high}. Kept ${kept}.`;
+        }
+    });
 }, 0);
 """
 
@@ -459,13 +485,13 @@ class SwarmReplay:
         trail_length = Spinner(title="Trail (kept iterations)", low=0, high=MAX_TRAIL, step=1,
                                value=DEFAULT_TRAIL, min_width=150, syncable=False,
                                name="replay:trail_length")
-        for spinner in (speed, trail_length):
-            spinner.format = CustomJSTickFormatter(args={"spinner": spinner},
-                                                   code=SPINNER_FORMAT_JS)
-            spinner.js_on_change("title", CustomJS(args={"spinner": spinner},
-                                                   code=NAME_SPIN_BUTTONS_JS))
         status = Div(text="", sizing_mode="stretch_width", syncable=False,
                      name="replay:status", styles={"font-variant-numeric": "tabular-nums"})
+        for spinner in (speed, trail_length):
+            spinner.format = CustomJSTickFormatter(args={"spinner": spinner, "status": status},
+                                                   code=SPINNER_FORMAT_JS)
+            spinner.js_on_change("title", CustomJS(args={"spinner": spinner, "status": status},
+                                                   code=NAME_SPIN_BUTTONS_JS))
         # no fixed widths: the buttons and spinners fit their labels in any type size (fixed
         # ones overlapped in large type)
         buttons = Row(back, play, forward, speed, trail_length, sizing_mode="stretch_width",

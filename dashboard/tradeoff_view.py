@@ -374,7 +374,8 @@ class TradeoffView(pn.viewable.Viewer):
                     f"Generation **{progress.iteration:,}** / {self._run_generations:,} · "
                     f"{progress.n_evaluations:,} evaluations · front of "
                     f"**{len(progress.front):,}** designs · hypervolume "
-                    f"**{progress.hypervolume:.4f}** · {progress.elapsed:.1f} s")
+                    f"**{progress.hypervolume:.4f}** of the reference box · "
+                    f"{progress.elapsed:.1f} s")
             if update.finished:
                 self._finish(update)
 
@@ -395,7 +396,8 @@ class TradeoffView(pn.viewable.Viewer):
             f"Finished after {result.iterations:,} generations, {result.n_evaluations:,} "
             f"evaluations, {result.elapsed:.1f} s "
             f"({STOP_REASONS.get(result.stop_reason, result.stop_reason)}): front of "
-            f"**{len(result.front):,}** designs, hypervolume **{result.hypervolume:.4f}**.")
+            f"**{len(result.front):,}** designs, hypervolume **{result.hypervolume:.4f}** of the "
+            "reference box (normalised objectives).")
         pn.state.execute(lambda: self.state.param.update(pareto_result=result), schedule=True)
 
     def show_result(self, result) -> None:

@@ -123,6 +123,14 @@ def exercise_replay(page, reference) -> None:
     wait_for_cursor(page, 40)
 
     speed = page.get_by_role("textbox", name="Speed (iterations/s)")
+    for typed in ("", "1e30", "-5", "2.5", "abc"):  # a careless user: each refused, 5 kept
+        speed.fill(typed)
+        speed.press("Enter")
+        if typed != "abc":  # letters never reach the box: Bokeh drops them as they come
+            page.get_by_text(f'Speed (iterations/s): "{typed}" refused: a whole number from '
+                             '1 to 60. Kept 5.').wait_for(timeout=TIMEOUT_MS)
+        assert page.evaluate("() => window.__replay.model('replay:speed').value") == 5
+        expect(speed).to_have_value("5")
     speed.fill(str(SPEED))
     speed.press("Enter")
     page.wait_for_function(f"() => window.__replay.model('replay:speed').value === {SPEED}",
