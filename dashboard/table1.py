@@ -19,7 +19,7 @@ from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
 from dashboard.entries import param_widgets
-from dashboard.optimisation import BOUNDS_LABELS, PagePoller, on_page
+from dashboard.optimisation import BOUNDS_LABELS, AbandonedSessionWatch, PagePoller, on_page
 from dashboard.plots import wrapping_row
 from dashboard.runner import BackgroundSweep
 from dashboard.state import AppState
@@ -191,6 +191,8 @@ class Table1View(pn.viewable.Viewer):
         self._run_sweep: Table1Sweep | None = None
         self.result: SweepResult | None = None
         self._poller = PagePoller(self.flush, period_ms=SWEEP_POLL_MS)
+        self._watch = AbandonedSessionWatch()
+        self.stopped_unwatched = False  # whether the last sweep was stopped for want of a page
         self.heatmaps = Table1Heatmaps(self.sweep.particles, self.sweep.iterations)
         self._build_widgets()
         self._show_grid(partial_result(self.sweep, []))
@@ -337,6 +339,8 @@ class Table1View(pn.viewable.Viewer):
         on_page(lambda: self._show_grid(partial_result(self._run_sweep, [])))
         self._task.start()
         self.running = True
+        self.stopped_unwatched = False
+        self._watch.reset()
         self.run_button.disabled, self.stop_button.disabled = True, False
         self.status_text.object = "Starting the runs…"
         self._poller.start()
@@ -355,6 +359,12 @@ class Table1View(pn.viewable.Viewer):
         """Show the runs finished since the last flush (one batch)."""
         task = self._task
         if task is None:
+            return
+        if self.running and self._watch.abandoned():  # a closed or reloaded tab
+            task.stop()
+            self._poller.stop()
+            self.running = False
+            self.stopped_unwatched = True  # a page that replaces this one says so
             return
         update = task.drain()
         if update.empty:

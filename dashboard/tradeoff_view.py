@@ -153,6 +153,7 @@ class TradeoffView(pn.viewable.Viewer):
         self._run_generations = int(self.optimizer.n_generations)
         self._poller = PagePoller(self.flush)
         self._watch = AbandonedSessionWatch()
+        self.stopped_unwatched = False  # whether the last run was stopped for want of a page
         self._sensitivity_thread: threading.Thread | None = None
         self._sensitivity_outcome: SensitivityOutcome | None = None
         self._sensitivity_poller = PagePoller(self.flush_sensitivity)
@@ -315,6 +316,8 @@ class TradeoffView(pn.viewable.Viewer):
         self._run = pareto_background_run(self.optimizer, problem, self.state.run_service)
         self._run.start()
         self.running = True
+        self.stopped_unwatched = False
+        self._watch.reset()
         self.run_button.disabled, self.stop_button.disabled = True, False
         self.status_text.object = "Running NSGA-II…"
         self._poller.start()
@@ -360,6 +363,7 @@ class TradeoffView(pn.viewable.Viewer):
             run.stop()
             self._poller.stop()
             self.running = False
+            self.stopped_unwatched = True  # a page that replaces this one says so
             return
         update = run.drain()
         if update.empty:

@@ -132,3 +132,25 @@ def test_comparison_frame_difference_against_the_paper():
     ours, paper = result.median()[0, 0] / 1e3, frame["paper (kN)"][0]
     assert paper == 14.45 and frame["ours median (kN)"][0] == round(ours, 3)
     assert frame["Δ median vs paper (%)"][0] == round(100 * (ours - paper) / paper, 3)
+
+
+def test_a_sweep_whose_page_is_gone_stops_and_the_next_page_hears_of_it():
+    """A closed or reloaded tab's sweep stops at the next poll once the session has had no
+    connection for the grace period (as the optimisation run does), instead of running on
+    until the session is cleaned up; the view remembers it for the page that replaces it."""
+
+    class Gone:
+        def abandoned(self):
+            return True
+
+        def reset(self):
+            pass
+
+    view = Table1View(state=AppState(), sweep=Table1Sweep(
+        particles=[5, 6, 7], iterations=[400, 500], n_seeds=3, seed=1, workers=1))
+    assert view.start_sweep(), view.message
+    view._watch = Gone()
+    view.flush()
+    assert not view.running and view.stopped_unwatched
+    assert view.join(120)  # the sweep's thread ends
+    assert view.state.sweep_result is None  # nothing half-done is published
