@@ -9,8 +9,8 @@ So each served page registers its session's ``AppState`` under a random token, w
 that page knows (it is in its theme switch's browser-side callback and its reload script,
 never in the URL the page shows or copies). The switch reloads with ``carry=<token>``, and
 so does a page that cannot reconnect to its session (``dashboard.links``); the new session
-claims the token once and takes the results over (the objects themselves: they are not changed after
-a run ends). The old session's state is held while the session lives; when it is
+claims the token once and takes the results over (the objects themselves: they are not
+changed after a run ends). The old session's state is held while the session lives; when it is
 destroyed (Bokeh cleans a closed page's session up after its unused-session lifetime) only
 its results are kept, for :data:`KEEP_S` seconds, and only if there are any, so a class
 opening and closing pages keeps nothing. A token is used once: the new page's URL is

@@ -45,6 +45,7 @@ import param
 from model.optimise.problem import SuspensionProblem
 from model.road import RandomRoad
 
+from .carry import switch_url_js
 from .controls import check_road_band
 from .entries import parse_number
 from .messages import readable_error
@@ -386,12 +387,11 @@ and, if it is, reloads itself (a new session from its URL, the results carried o
 
 RELOAD_WHEN_SESSION_LOST_JS = f"""
 (() => {{
-  const carry = "__CARRY__";  // this session's results token (dashboard.carry), or ""
   const has_marker = (doc) => [...doc._all_models.values()].some(
     (m) => typeof m.text === "string" && m.text.includes("{RELOAD_MARKER}"));
   const reload_here = () => {{
     const url = new URL(window.location.href);
-    if (carry) {{ url.searchParams.set("carry", carry); }}
+    __CARRY__  // this session's results token (dashboard.carry.switch_url_js), if any
     window.location.replace(url.href);
   }};
   const script = document.querySelector('script[src*="static/js/bokeh"]');
@@ -435,7 +435,8 @@ RELOAD_WHEN_SESSION_LOST_JS = f"""
   }}
 }})();
 """
-"""The marker pane's script; ``__CARRY__`` is replaced by the session's results token."""
+"""The marker pane's script; ``__CARRY__`` becomes the line that adds the session's results
+token to the reload URL (``dashboard.carry.switch_url_js``)."""
 
 
 def reload_when_session_lost(carry_token: str | None = None) -> pn.pane.HTML:
@@ -451,7 +452,7 @@ def reload_when_session_lost(carry_token: str | None = None) -> pn.pane.HTML:
     Either way the new session restores the settings from the URL and, with
     ``carry_token`` (``dashboard.carry``), takes the old session's results over if the
     server still has them. A reconnection to a live session changes nothing."""
-    script = RELOAD_WHEN_SESSION_LOST_JS.replace("__CARRY__", carry_token or "")
+    script = RELOAD_WHEN_SESSION_LOST_JS.replace("__CARRY__", switch_url_js(carry_token))
     return pn.pane.HTML(
         f'<span class="{RELOAD_MARKER}"></span><script>{script}</script>',
         height=0, margin=0, sizing_mode="stretch_width", css_classes=["reload-marker"],

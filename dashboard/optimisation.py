@@ -213,6 +213,9 @@ class AbandonedSessionWatch:
     def __init__(self, doc=None):
         self._doc = doc if doc is not None else pn.state.curdoc
         self._since: float | None = None
+        self.stopped_a_run = False
+        """Whether the last run was stopped for want of a page (a page that replaces this
+        one says so); cleared by :meth:`reset` at the next run's start."""
 
     def connections(self) -> int | None:
         """Browser connections of the session (None outside a server)."""
@@ -222,6 +225,16 @@ class AbandonedSessionWatch:
 
     def reset(self) -> None:
         self._since = None
+        self.stopped_a_run = False
+
+    def stop_if_abandoned(self, run, poller) -> bool:
+        """Stop ``run`` and the page's ``poller`` if the session is abandoned; True if so."""
+        if not self.abandoned():
+            return False
+        run.stop()
+        poller.stop()
+        self.stopped_a_run = True
+        return True
 
     def abandoned(self) -> bool:
         if self.connections() != 0:
@@ -265,7 +278,6 @@ class OptimisationView(pn.viewable.Viewer):
         self.swarm = SwarmFigure.build(self.state.problem)
         self.replay = SwarmReplay.build(self.convergence, self.swarm)
         self._own_result = None  # the last result this view's run published
-        self.stopped_unwatched = False  # whether the last run was stopped for want of a page
         self._build_widgets()
         self._layout = self._build_layout()
         self.state.problem.param.watch(self._on_problem_change, list(self.state.problem.param))
@@ -279,6 +291,12 @@ class OptimisationView(pn.viewable.Viewer):
             self._show_session_result(self.state.result)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(self._on_session_destroyed)
+
+    @property
+    def stopped_unwatched(self) -> bool:
+        """Whether the last run was stopped because its page went away (a closed or
+        reloaded tab; ``AbandonedSessionWatch``)."""
+        return self._watch.stopped_a_run
 
     # -- widgets ------------------------------------------------------------------------
     def _settings_panel(self, optimizer) -> pn.Column:
@@ -486,7 +504,6 @@ class OptimisationView(pn.viewable.Viewer):
             return False
         self._run_objective = problem.objective
         self._run_iterations = optimizer.iteration_budget()
-        self.stopped_unwatched = False
         self._run_problem = problem
         on_page(partial(self._reset_figures, problem))
         self.progress_bar.param.update(value=0, max=max(self._run_iterations, 1))
@@ -538,17 +555,6 @@ class OptimisationView(pn.viewable.Viewer):
                 "success",
             )
 
-    def _stop_if_abandoned(self) -> bool:
-        """Stop the run when the session's last browser connection has been gone for
-        ``DISCONNECT_GRACE_S`` (a closed or reloaded tab); True if it did."""
-        if not self._watch.abandoned():
-            return False
-        self._run.stop()
-        self._poller.stop()
-        self.running = False
-        self.stopped_unwatched = True  # a page that replaces this one says so
-        return True
-
     def _show_position(self, run: BackgroundRun) -> None:
         position = run.position
         if position == self._shown_position:
@@ -567,7 +573,8 @@ class OptimisationView(pn.viewable.Viewer):
         run = self._run
         if run is None:
             return
-        if self.running and self._stop_if_abandoned():
+        if self.running and self._watch.stop_if_abandoned(run, self._poller):
+            self.running = False  # a closed or reloaded tab
             return
         update = run.drain()
         if update.empty:

@@ -238,9 +238,7 @@ class DashboardApp(pn.viewable.Viewer):
 
     def _say_carried(self) -> None:
         notifications = pn.state.notifications
-        if notifications is None:
-            return
-        if self.carried.results:
+        if self.carried.results and notifications is not None:
             names = ", ".join(CARRIED_LABELS.get(name, name) for name in self.carried.results)
             notifications.info(f"Kept across the reload: {names}.", duration=8000)
         if self.carried.running:

@@ -192,7 +192,6 @@ class Table1View(pn.viewable.Viewer):
         self.result: SweepResult | None = None
         self._poller = PagePoller(self.flush, period_ms=SWEEP_POLL_MS)
         self._watch = AbandonedSessionWatch()
-        self.stopped_unwatched = False  # whether the last sweep was stopped for want of a page
         self.heatmaps = Table1Heatmaps(self.sweep.particles, self.sweep.iterations)
         self._build_widgets()
         self._show_grid(partial_result(self.sweep, []))
@@ -339,7 +338,6 @@ class Table1View(pn.viewable.Viewer):
         on_page(lambda: self._show_grid(partial_result(self._run_sweep, [])))
         self._task.start()
         self.running = True
-        self.stopped_unwatched = False
         self._watch.reset()
         self.run_button.disabled, self.stop_button.disabled = True, False
         self.status_text.object = "Starting the runs…"
@@ -352,6 +350,12 @@ class Table1View(pn.viewable.Viewer):
             self.stop_button.disabled = True
             self.status_text.object = "Stopping: the runs in progress end after their iteration…"
 
+    @property
+    def stopped_unwatched(self) -> bool:
+        """Whether the last run was stopped because its page went away (a closed or
+        reloaded tab; ``AbandonedSessionWatch``)."""
+        return self._watch.stopped_a_run
+
     def join(self, timeout: float | None = None) -> bool:
         return True if self._task is None else self._task.join(timeout)
 
@@ -360,11 +364,8 @@ class Table1View(pn.viewable.Viewer):
         task = self._task
         if task is None:
             return
-        if self.running and self._watch.abandoned():  # a closed or reloaded tab
-            task.stop()
-            self._poller.stop()
-            self.running = False
-            self.stopped_unwatched = True  # a page that replaces this one says so
+        if self.running and self._watch.stop_if_abandoned(task, self._poller):
+            self.running = False  # a closed or reloaded tab
             return
         update = task.drain()
         if update.empty:

@@ -153,7 +153,6 @@ class TradeoffView(pn.viewable.Viewer):
         self._run_generations = int(self.optimizer.n_generations)
         self._poller = PagePoller(self.flush)
         self._watch = AbandonedSessionWatch()
-        self.stopped_unwatched = False  # whether the last run was stopped for want of a page
         self._sensitivity_thread: threading.Thread | None = None
         self._sensitivity_outcome: SensitivityOutcome | None = None
         self._sensitivity_poller = PagePoller(self.flush_sensitivity)
@@ -316,7 +315,6 @@ class TradeoffView(pn.viewable.Viewer):
         self._run = pareto_background_run(self.optimizer, problem, self.state.run_service)
         self._run.start()
         self.running = True
-        self.stopped_unwatched = False
         self._watch.reset()
         self.run_button.disabled, self.stop_button.disabled = True, False
         self.status_text.object = "Running NSGA-II…"
@@ -350,6 +348,12 @@ class TradeoffView(pn.viewable.Viewer):
         if run.join(STOP_WAIT_S):
             on_page(self.flush)
 
+    @property
+    def stopped_unwatched(self) -> bool:
+        """Whether the last run was stopped because its page went away (a closed or
+        reloaded tab; ``AbandonedSessionWatch``)."""
+        return self._watch.stopped_a_run
+
     def join(self, timeout: float | None = None) -> bool:
         """Wait for the run's thread (tests and scripts); True once it has ended."""
         return True if self._run is None else self._run.join(timeout)
@@ -359,11 +363,8 @@ class TradeoffView(pn.viewable.Viewer):
         run = self._run
         if run is None:
             return
-        if self.running and self._watch.abandoned():  # a closed or reloaded tab
-            run.stop()
-            self._poller.stop()
-            self.running = False
-            self.stopped_unwatched = True  # a page that replaces this one says so
+        if self.running and self._watch.stop_if_abandoned(run, self._poller):
+            self.running = False  # a closed or reloaded tab
             return
         update = run.drain()
         if update.empty:

@@ -53,7 +53,7 @@ def test_a_destroyed_session_keeps_only_results_and_only_for_a_while(run_result,
     token = carry.register(with_run)
     carry.release(token)
     assert carry.live == {} and list(carry.kept) == [token]
-    assert "state" not in repr(carry.kept)  # the results alone, not the session's state
+    assert carry.kept[token][1] == {"result": run_result}  # the results alone, not the state
     clock[0] += carry_module.KEEP_S - 1
     late = carry.register(AppState())  # any use sweeps the expired ones
     assert token in carry.kept

@@ -139,12 +139,11 @@ def test_a_sweep_whose_page_is_gone_stops_and_the_next_page_hears_of_it():
     connection for the grace period (as the optimisation run does), instead of running on
     until the session is cleaned up; the view remembers it for the page that replaces it."""
 
-    class Gone:
+    from dashboard.optimisation import AbandonedSessionWatch
+
+    class Gone(AbandonedSessionWatch):
         def abandoned(self):
             return True
-
-        def reset(self):
-            pass
 
     view = Table1View(state=AppState(), sweep=Table1Sweep(
         particles=[5, 6, 7], iterations=[400, 500], n_seeds=3, seed=1, workers=1))
