@@ -313,8 +313,10 @@ class Session:
         if self.tab != "Optimisation":
             self.open_tab("Optimisation")
         stop = self.page.get_by_role("button", name="■ Stop", exact=True)
-        if stop.is_enabled():
-            stop.click()
+        # Checked and clicked in one step in the page: the run may end (and disable the button)
+        # between a separate is_enabled() and click(), as it did once in CI. A disabled button's
+        # click() does nothing, which is what a user's late click does too.
+        stop.evaluate("button => { if (!button.disabled) button.click(); }")
         self.running = False
         self.log.append("stop")
 
