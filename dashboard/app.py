@@ -30,6 +30,7 @@ import threading
 import numpy as np
 import panel as pn
 
+from dashboard.carry import RELOAD_KEEPS_RESULTS_JS
 from dashboard.client_fixes import install_reconnect_fix, quiet_closed_websocket_writes
 from dashboard.messages import readable_exception
 from dashboard.theme import (
@@ -153,6 +154,14 @@ def _loading(text: str) -> pn.Column:
     )
 
 
+def reload_keeps_results() -> pn.pane.HTML:
+    """An invisible header pane: a plain reload of a page replaces itself with the link
+    that takes the old session's results over (``dashboard.carry``), before its content is
+    built."""
+    return pn.pane.HTML(f"<script>{RELOAD_KEEPS_RESULTS_JS}</script>", width=0, height=0,
+                        margin=0, css_classes=["reload-keeps-results"])
+
+
 def build_page(sidebar: pn.Column, main: pn.Column, state=None, run_service=None):
     """Build the session's ``DashboardApp`` and put it into ``sidebar`` and ``main``.
 
@@ -230,6 +239,7 @@ def create_app(state=None) -> pn.template.FastListTemplate:
         raw_css=page_css(mode, large),
     )
     template.header.append(sidebar_script())  # small screens: the sidebar starts closed
+    template.header.append(reload_keeps_results())  # F5: the new page takes the results over
     if _served():
         preload_once_per_process()
         install_reconnect_fix(pn.state.curdoc)

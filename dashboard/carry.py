@@ -8,7 +8,12 @@ who switches to the dark theme for the projector after a run would have to run a
 So each served page registers its session's ``AppState`` under a random token, which only
 that page knows (it is in its theme switch's browser-side callback and its reload script,
 never in the URL the page shows or copies). The switch reloads with ``carry=<token>``, and
-so does a page that cannot reconnect to its session (``dashboard.links``); the new session
+so does a page that cannot reconnect to its session (``dashboard.links``). A plain reload
+(F5, the browser's reload button: a student whose page seems stuck) does the same: the page
+keeps its token in its browser tab's ``sessionStorage`` (:func:`store_token_js`, never
+shared with another tab or sent anywhere), and the reloaded page, before its content is
+built, replaces itself with ``carry=<token>`` (:data:`RELOAD_KEEPS_RESULTS_JS`); a new tab,
+a typed address or a followed link starts fresh. The new session
 claims the token once and takes the results over (the objects themselves: they are not
 changed after a run ends). The old session's state is held while the session lives; when it is
 destroyed (Bokeh cleans a closed page's session up after its unused-session lifetime) only
@@ -109,6 +114,37 @@ def take_over(state, carry: ResultCarry, token: str | None) -> Claimed:
     if claimed.results:
         state.param.update(**claimed.results)
     return claimed
+
+
+STORE_KEY = "dashboard-carry"
+"""The browser tab's ``sessionStorage`` key of its page's token (for a plain reload)."""
+
+RELOAD_KEEPS_RESULTS_JS = f"""
+(() => {{
+  // Once per page: a plain reload of a page that kept its token goes on with that token.
+  if (window.__dashboard_reload_checked) {{ return; }}
+  window.__dashboard_reload_checked = true;
+  const navigation = performance.getEntriesByType("navigation")[0];
+  if (navigation === undefined || navigation.type !== "reload") {{ return; }}
+  let token = null;
+  try {{ token = sessionStorage.getItem({STORE_KEY!r}); }} catch (error) {{ return; }}
+  const url = new URL(window.location.href);
+  if (!token || url.searchParams.has({CARRY_KEY!r})) {{ return; }}
+  sessionStorage.removeItem({STORE_KEY!r});  // used once
+  url.searchParams.set({CARRY_KEY!r}, token);
+  window.location.replace(url.href);
+}})();
+"""
+"""Browser-side, in the template's header (drawn before the page's content is built): a
+reloaded page replaces itself with its tab's kept token, so the new session takes the old
+one's results over and says if the reload stopped a run."""
+
+
+def store_token_js(token: str | None) -> str:
+    """Browser-side: keep this page's ``token`` in its tab, for a plain reload."""
+    if not token:
+        return ""
+    return f"try {{ sessionStorage.setItem({STORE_KEY!r}, {token!r}); }} catch (error) {{}}"
 
 
 def switch_url_js(token: str | None) -> str:

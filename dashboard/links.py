@@ -45,7 +45,7 @@ import param
 from model.optimise.problem import SuspensionProblem
 from model.road import RandomRoad
 
-from .carry import switch_url_js
+from .carry import store_token_js, switch_url_js
 from .controls import check_road_band
 from .entries import parse_number
 from .messages import readable_error
@@ -394,6 +394,7 @@ RELOAD_WHEN_SESSION_LOST_JS = f"""
     __CARRY__  // this session's results token (dashboard.carry.switch_url_js), if any
     window.location.replace(url.href);
   }};
+  __STORE__  // keep the token in this tab for a plain reload (dashboard.carry.store_token_js)
   const script = document.querySelector('script[src*="static/js/bokeh"]');
   const probe_url = script ? new URL(script.src, window.location.href).href : null;
   const docs = (window.Bokeh && Bokeh.documents) || [];
@@ -436,7 +437,8 @@ RELOAD_WHEN_SESSION_LOST_JS = f"""
 }})();
 """
 """The marker pane's script; ``__CARRY__`` becomes the line that adds the session's results
-token to the reload URL (``dashboard.carry.switch_url_js``)."""
+token to the reload URL (``dashboard.carry.switch_url_js``), ``__STORE__`` the line that keeps
+it in the browser tab for a plain reload (``dashboard.carry.store_token_js``)."""
 
 
 def reload_when_session_lost(carry_token: str | None = None) -> pn.pane.HTML:
@@ -451,8 +453,11 @@ def reload_when_session_lost(carry_token: str | None = None) -> pn.pane.HTML:
 
     Either way the new session restores the settings from the URL and, with
     ``carry_token`` (``dashboard.carry``), takes the old session's results over if the
-    server still has them. A reconnection to a live session changes nothing."""
-    script = RELOAD_WHEN_SESSION_LOST_JS.replace("__CARRY__", switch_url_js(carry_token))
+    server still has them. A reconnection to a live session changes nothing. The script
+    also keeps ``carry_token`` in the browser tab, so a plain reload keeps the results too
+    (``dashboard.carry.RELOAD_KEEPS_RESULTS_JS``)."""
+    script = (RELOAD_WHEN_SESSION_LOST_JS.replace("__CARRY__", switch_url_js(carry_token))
+              .replace("__STORE__", store_token_js(carry_token)))
     return pn.pane.HTML(
         f'<span class="{RELOAD_MARKER}"></span><script>{script}</script>',
         height=0, margin=0, sizing_mode="stretch_width", css_classes=["reload-marker"],

@@ -139,6 +139,9 @@ def test_a_reloaded_tab_stops_its_old_run_and_gets_a_working_page(browser, serve
         page.get_by_role("button", name="▶ Run").wait_for(timeout=LOAD_TIMEOUT_MS)
         idle_after = seconds_until_idle(process)
         assert idle_after - 0.25 <= 1.0, f"the old run went on {idle_after:.2f} s"
+        # the new page (the tab kept the old page's token) says what the reload did
+        page.get_by_text("The page reloaded while the optimisation run was going, which "
+                         "stopped it").wait_for(timeout=UPDATE_TIMEOUT_MS)
         open_tab(page, "Time domain")
         page.wait_for_function(READY_JS, timeout=LOAD_TIMEOUT_MS)
         before = page.evaluate(MAX_DTL_JS)

@@ -210,11 +210,20 @@ def test_a_theme_switch_after_a_run_keeps_the_run(browser, dashboard_url):
         address = query(page)
         assert address["theme"] == "dark" and address["pso_it"] == "40"
         assert "carry" not in address  # rewritten from the state at once
+        # A plain reload (F5) keeps the run too: the tab kept the page's token.
         page.evaluate("() => { window.__before_switch = true; }")
-        page.reload(timeout=LOAD_TIMEOUT_MS)  # a plain reload has no token: a fresh session
+        page.reload(timeout=LOAD_TIMEOUT_MS)
         page.wait_for_function(NEW_PAGE_JS, timeout=LOAD_TIMEOUT_MS)
-        page.get_by_role("button", name="▶ Run", exact=True).wait_for(timeout=UPDATE_TIMEOUT_MS)
-        assert page.get_by_text("This session's last run").count() == 0
+        kept = page.get_by_text("This session's last run: 40 iterations")
+        kept.wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert f"best {best}" in kept.first.inner_text()
+        assert "carry" not in query(page)
+        # Another tab on the same address starts fresh: the token stays in its own tab.
+        other = context.new_page()
+        other.goto(page.url, timeout=LOAD_TIMEOUT_MS)
+        other.get_by_role("button", name="▶ Run", exact=True).wait_for(timeout=UPDATE_TIMEOUT_MS)
+        other.get_by_text("Ready.").first.wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert other.get_by_text("This session's last run").count() == 0
         assert page.errors == [] and page.foreign == []
     finally:
         context.close()
