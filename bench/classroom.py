@@ -24,8 +24,10 @@ alone; ratios first, the machine is shared and noisy):
    and the rest of the process tree separately);
 3. slider -> plot latency in the observer page: idle, and while 10 runs go (started by
    other students pressing Run; the default PSO run 70 x 2000);
-4. run times (click -> Run re-enabled) of 10 concurrent default runs vs one alone, and the
-   ideal makespan 10 x one / workers;
+4. run times (click -> Run re-enabled) of 10 concurrent default runs vs one alone (the
+   median of three), and the ideal makespan 10 x one / workers: once with the observer's
+   page open and left alone, once while it moves the slider (the latency of 3); the CPU of
+   the web process, of the workers and of the bench's own clients beside them;
 5. RSS of the web process and of the whole process tree at start, after the first session,
    and after ``--cycles`` open/close cycles (after the unused-session cleanup).
 
@@ -73,6 +75,9 @@ TIME_SOURCE = "time:Current design"
 RUN_LABEL = "\u25b6 Run"
 FINISHED = re.compile(r"evaluations, ([0-9.]+) s")
 POLL_S = 0.02
+ALONE_REPEATS = 3
+"""Runs alone, one after another: their median is the reference (one run alone varied
+1.15-1.53 s between bench runs)."""
 
 PAGE_HELPERS = """
 window.__bench = {
@@ -453,6 +458,37 @@ def concurrent_runs(students: list[Student], timeout: float) -> list:
     return results, threads, started
 
 
+def client_cpu(server: Server) -> float:
+    """CPU s of this bench process and its children but the server's tree (the students'
+    Bokeh clients, the observer's Chromium and Playwright): on this machine they share the
+    cores with the server, in a classroom they run on the students' own machines."""
+    me = psutil.Process()
+    total = sum(me.cpu_times()[:2])
+    servers = {server.ps.pid} | {p.pid for p in server._tree()}
+    for child in me.children(recursive=True):
+        if child.pid in servers:
+            continue
+        try:
+            total += sum(child.cpu_times()[:2])
+        except psutil.Error:
+            pass
+    return total
+
+
+def batch_lines(label: str, done: list, makespan: float, alone, ideal: float,
+                runs: int) -> list[str]:
+    """One batch of concurrent runs beside the run alone and the ideal makespan."""
+    walls = [r[0] for r in done]
+    return [
+        f"   {label:15s}: median {statistics.median(walls) / alone[0]:.1f} x alone, last "
+          f"{makespan / alone[0]:.1f} x alone; makespan / (runs x alone / cores) = "
+        f"{makespan / ideal:.2f}",
+        f"                    {fmt(walls)}; makespan {makespan:.2f} s vs ideal {ideal:.2f} s; "
+        f"worker elapsed median {statistics.median(r[1] for r in done):.2f} s; "
+        f"{len(done)}/{runs} finished",
+    ]
+
+
 def fmt(values, unit="s", scale=1.0, digits=2) -> str:
     med, p90, top = stats([v * scale for v in values])
     return f"median {med:.{digits}f} {unit}, p90 {p90:.{digits}f}, max {top:.{digits}f}"
@@ -521,7 +557,9 @@ def main() -> None:  # noqa: C901, PLR0915  (one linear script)
 
         # 3, 4: observer latencies idle and under runs; run times alone and concurrent
         results, alone, idle, busy, ready, makespan = [], None, [], [], [], 0.0
-        run_cpu_alone = run_cpu_batch = (float("nan"),) * 2
+        busy_results, busy_makespan = [], 0.0
+        run_cpu_alone = run_cpu_batch = run_cpu_busy = (float("nan"),) * 2
+        client_cpu_batch = client_cpu_busy = float("nan")
         if args.runs:
             phase(f"{args.runs} runners and the observer")
             runners = [Student(server.url).open() for _ in range(args.runs)]
@@ -530,26 +568,44 @@ def main() -> None:  # noqa: C901, PLR0915  (one linear script)
             ready = [s.prepare_run(args.timeout) for s in runners]
             observer = None if args.no_browser else Observer(server.url)
             idle = observer.latencies(args.changes) if observer else []
-            phase("one run alone")
+            phase(f"one run alone, {ALONE_REPEATS} times")
             cpu_a = server.cpu()
-            alone = runners[0].run(timeout=args.timeout)
+            singles = [runners[0].run(timeout=args.timeout) for _ in range(ALONE_REPEATS)]
             cpu_b = server.cpu()
-            run_cpu_alone = (cpu_b[0] - cpu_a[0], cpu_b[1] - cpu_a[1])
+            singles = [r for r in singles if r is not None]
+            if singles:  # the median run (wall, worker elapsed): one run is a noisy reference
+                alone = sorted(singles)[len(singles) // 2]
+            run_cpu_alone = tuple((b - a) / ALONE_REPEATS
+                                  for a, b in zip(cpu_a, cpu_b, strict=True))
             time.sleep(1.0)
-            cpu_a = server.cpu()
+            # 4: the runs' own figure, the observer's page open but left alone
+            phase(f"{args.runs} runs at once, the observer idle")
+            cpu_a, own_a = server.cpu(), client_cpu(server)
             t_batch = time.monotonic()
-            phase(f"{args.runs} runs at once")
             results, threads, started = concurrent_runs(runners, args.timeout)
-            for event in started:
-                event.wait(args.timeout)
-            busy = observer.latencies(3, until=lambda: not any(t.is_alive() for t in threads)) \
-                if observer else []
             for thread in threads:
                 thread.join(args.timeout)
             makespan = time.monotonic() - t_batch
-            cpu_b = server.cpu()
-            run_cpu_batch = ((cpu_b[0] - cpu_a[0]) / args.runs, (cpu_b[1] - cpu_a[1]) / args.runs)
+            cpu_b, own_b = server.cpu(), client_cpu(server)
+            run_cpu_batch = tuple((b - a) / args.runs for a, b in zip(cpu_a, cpu_b, strict=True))
+            client_cpu_batch = (own_b - own_a) / args.runs
+            time.sleep(1.0)
+            # 3: the observer's slider while the runs go (and those runs' times beside it)
             if observer:
+                phase(f"{args.runs} runs at once, the observer moving the slider")
+                cpu_a, own_a = server.cpu(), client_cpu(server)
+                t_batch = time.monotonic()
+                busy_results, threads, started = concurrent_runs(runners, args.timeout)
+                for event in started:
+                    event.wait(args.timeout)
+                busy = observer.latencies(
+                    3, until=lambda: not any(t.is_alive() for t in threads))
+                for thread in threads:
+                    thread.join(args.timeout)
+                busy_makespan = time.monotonic() - t_batch
+                cpu_b, own_b = server.cpu(), client_cpu(server)
+                run_cpu_busy = tuple((b - a) / args.runs for a, b in zip(cpu_a, cpu_b, strict=True))
+                client_cpu_busy = (own_b - own_a) / args.runs
                 observer.close()
             close_all(runners)
             wait_cleanup(server)
@@ -614,20 +670,24 @@ def main() -> None:  # noqa: C901, PLR0915  (one linear script)
         "processes beside the web process)")
     done = [r for r in results if r is not None]
     if alone is not None and done:
-        walls = [r[0] for r in done]
         n_workers = os.cpu_count() or 1
         ideal = args.runs * alone[0] / n_workers
-        say(f"   one alone      : {alone[0]:.2f} s (worker's own elapsed {alone[1]:.2f} s)")
-        say(f"   {args.runs} at once     : median {statistics.median(walls) / alone[0]:.1f} x "
-            f"alone, last {makespan / alone[0]:.1f} x alone; makespan / (runs x alone / "
-            f"{n_workers} cores) = {makespan / ideal:.2f}")
-        say(f"                    {fmt(walls)}; makespan {makespan:.2f} s vs ideal "
-            f"{ideal:.2f} s; worker elapsed median "
-            f"{statistics.median(r[1] for r in done):.2f} s; {len(done)}/{args.runs} finished")
+        say(f"   one alone      : {alone[0]:.2f} s (the median of {ALONE_REPEATS}; worker's own "
+            f"elapsed {alone[1]:.2f} s)")
+        for line in batch_lines(f"{args.runs} at once", done, makespan, alone, ideal, args.runs):
+            say(line)
         say(f"   CPU per run    : workers {run_cpu_batch[1]:.2f} s at once vs "
             f"{run_cpu_alone[1]:.2f} s alone ({run_cpu_batch[1] / run_cpu_alone[1]:.2f} x); "
-            f"web process {run_cpu_batch[0]:.2f} s vs {run_cpu_alone[0]:.2f} s "
-            "(observer's slider changes included at once)")
+            f"web process {run_cpu_batch[0]:.2f} s vs {run_cpu_alone[0]:.2f} s; the bench's "
+            f"clients (students' sessions, observer's Chromium) {client_cpu_batch:.2f} s")
+        busy_done = [r for r in busy_results if r is not None]
+        if busy_done:
+            for line in batch_lines("with the slider", busy_done, busy_makespan, alone, ideal,
+                                    args.runs):
+                say(line)
+            say(f"   CPU per run    : workers {run_cpu_busy[1]:.2f} s, web process "
+                f"{run_cpu_busy[0]:.2f} s (the observer's slider changes included), the "
+                f"bench's clients {client_cpu_busy:.2f} s")
     elif not args.runs:
         say("   (skipped: --runs 0)")
     else:
