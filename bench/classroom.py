@@ -7,8 +7,9 @@ Starts the server itself on a free loopback port exactly as ``tests/conftest.py`
 Clients (2 cores cannot run a browser per student):
 
 * students are **Bokeh client sessions** (``bokeh.client.pull_session``, one websocket and one
-  Tornado loop per student, each on its own thread). A student sends ``DocumentReady`` as a
-  browser does after loading (Panel builds the page content then), waits for the time plot's
+  Tornado loop per student, each on its own thread). A student sets the header pane's
+  ``drawn`` and sends ``DocumentReady`` as a browser does after loading (the app builds the
+  page content then, ``dashboard.carry.PageDrawn``), waits for the time plot's
   data, and for a run switches to the Optimisation tab and clicks Run (a ``ButtonClick``
   event on the Run button's model);
 * one **real Chromium page** (Playwright, ``/usr/bin/chromium``) is the *observer* for the
@@ -153,6 +154,7 @@ class Student:
 
         try:
             self.session = pull_session(url=self.url)
+            self._say_drawn()  # as the page's script does in a browser (dashboard.carry)
             self.session.document.callbacks.send_event(DocumentReady())
             self._connected.set()
             self._watch(lambda: self._has_plot(), self._plot, "t_plot")
@@ -166,6 +168,14 @@ class Student:
             loop = getattr(getattr(self.session, "_connection", None), "io_loop", None)
             if loop is not None:
                 loop.close(all_fds=True)
+
+    def _say_drawn(self) -> None:
+        """Set the ``PageDrawn`` header pane's ``drawn``, which starts the page's build."""
+        for model in list(self.session.document.models):
+            data = getattr(model, "data", None)
+            if data is not None and "drawn" in data.properties():
+                data.drawn = True
+                return
 
     def _call(self, function) -> None:
         self.session._connection.io_loop.add_callback(function)

@@ -7,8 +7,9 @@ frequency domain, the optimisation, the paper's Table 1 and the paper check; a
 "Download snapshot" button under the controls.
 
 First paint: the served HTML is the template with a loading indicator, answered at once; the
-content (``dashboard.page``, which imports the model) is built right after the page has
-loaded. The analysis views use the exact numpy solvers of ``model.response``.
+content (``dashboard.page``, which imports the model) is built right after the browser has
+drawn it (``dashboard.carry.PageDrawn``, whose message also brings a reloaded tab's results
+token). The analysis views use the exact numpy solvers of ``model.response``.
 
 Threads: every session callback runs on the server's event loop (serve without
 ``--num-threads``), so a session's Bokeh models are only ever changed on their own loop
@@ -30,7 +31,7 @@ import threading
 import numpy as np
 import panel as pn
 
-from dashboard.carry import RELOAD_KEEPS_RESULTS_JS
+from dashboard.carry import PageDrawn
 from dashboard.client_fixes import install_reconnect_fix, quiet_closed_websocket_writes
 from dashboard.messages import readable_exception
 from dashboard.theme import (
@@ -154,20 +155,14 @@ def _loading(text: str) -> pn.Column:
     )
 
 
-def reload_keeps_results() -> pn.pane.HTML:
-    """An invisible header pane: a plain reload of a page replaces itself with the link
-    that takes the old session's results over (``dashboard.carry``), before its content is
-    built."""
-    return pn.pane.HTML(f"<script>{RELOAD_KEEPS_RESULTS_JS}</script>", width=0, height=0,
-                        margin=0, css_classes=["reload-keeps-results"])
-
-
-def build_page(sidebar: pn.Column, main: pn.Column, state=None, run_service=None):
+def build_page(sidebar: pn.Column, main: pn.Column, state=None, run_service=None,
+               drawn: PageDrawn | None = None):
     """Build the session's ``DashboardApp`` and put it into ``sidebar`` and ``main``.
 
     A new ``AppState`` is made unless ``state`` is given; ``run_service`` is where its
-    optimiser runs go (see ``AppState.run_service``). Returns the app, or None after showing
-    a readable message if the build failed.
+    optimiser runs go (see ``AppState.run_service``); ``drawn`` is the header pane whose
+    token a plain reload brought. Returns the app, or None after showing a readable
+    message if the build failed.
     """
     try:
         from dashboard.page import DashboardApp  # first: the model is imported in one order
@@ -176,7 +171,8 @@ def build_page(sidebar: pn.Column, main: pn.Column, state=None, run_service=None
         if state is None:
             state = AppState(run_service=run_service)
 
-        app = DashboardApp(state=state)
+        token = drawn.token if drawn is not None else ""
+        app = DashboardApp(state=state, reload_token=token or None)
     except Exception as error:  # never a traceback in the page
         main[:] = [pn.pane.Alert(f"The dashboard could not be built: {error}",
                                  alert_type="danger")]
@@ -213,8 +209,9 @@ def session_theme() -> tuple[str, bool]:
 def create_app(state=None) -> pn.template.FastListTemplate:
     """A new page (template) for one session, with its own ``AppState`` unless one is given.
 
-    When served, the content is built once the page has loaded (the template paints at
-    once with a loading indicator); without a server it is built immediately.
+    When served, the content is built once the browser has drawn the template (it paints
+    at once with a loading indicator; ``dashboard.carry.PageDrawn``); without a server it
+    is built immediately.
     """
     run_service = None
     sidebar = pn.Column(_loading("Loading the controls ..."), sizing_mode="stretch_width")
@@ -239,7 +236,8 @@ def create_app(state=None) -> pn.template.FastListTemplate:
         raw_css=page_css(mode, large),
     )
     template.header.append(sidebar_script())  # small screens: the sidebar starts closed
-    template.header.append(reload_keeps_results())  # F5: the new page takes the results over
+    drawn = PageDrawn()
+    template.header.append(drawn)  # F5: the new page takes the old one's results over
     if _served():
         preload_once_per_process()
         install_reconnect_fix(pn.state.curdoc)
@@ -248,9 +246,9 @@ def create_app(state=None) -> pn.template.FastListTemplate:
             from dashboard.cluster import start_cluster
 
             run_service = start_cluster(_start_run_service).get  # the process's cluster
-    # Off the event loop when the server has a thread pool (panel serve --num-threads N).
-    threaded = bool(pn.config.nthreads)
-    pn.state.onload(lambda: build_page(sidebar, main, state, run_service), threaded=threaded)
+        drawn.then(lambda: build_page(sidebar, main, state, run_service, drawn))
+    else:
+        pn.state.onload(lambda: build_page(sidebar, main, state, run_service, drawn))
     return template
 
 

@@ -11,9 +11,9 @@ never in the URL the page shows or copies). The switch reloads with ``carry=<tok
 so does a page that cannot reconnect to its session (``dashboard.links``). A plain reload
 (F5, the browser's reload button: a student whose page seems stuck) does the same: the page
 keeps its token in its browser tab's ``sessionStorage`` (:func:`store_token_js`, never
-shared with another tab or sent anywhere), and the reloaded page, before its content is
-built, replaces itself with ``carry=<token>`` (:data:`RELOAD_KEEPS_RESULTS_JS`); a new tab,
-a typed address or a followed link starts fresh. The new session
+shared with another tab, sent only back to this server), and the reloaded page sends it to
+its new session before the content is built (:data:`RELOAD_TOKEN_JS`); a new tab, a typed
+address or a followed link starts fresh. The new session
 claims the token once and takes the results over (the objects themselves: they are not
 changed after a run ends). The old session's state is held while the session lives; when it is
 destroyed (Bokeh cleans a closed page's session up after its unused-session lifetime) only
@@ -27,6 +27,9 @@ from __future__ import annotations
 import secrets
 import time
 from dataclasses import dataclass, field
+
+import panel as pn
+import param
 
 CARRY_KEY = "carry"
 """The URL query key of the token (read once by the new page, never written back)."""
@@ -100,8 +103,6 @@ class ResultCarry:
 
 def served_carry() -> ResultCarry | None:
     """The server process's ``ResultCarry``, or None outside a served session."""
-    import panel as pn
-
     doc = pn.state.curdoc
     if doc is None or doc.session_context is None:
         return None
@@ -119,25 +120,27 @@ def take_over(state, carry: ResultCarry, token: str | None) -> Claimed:
 STORE_KEY = "dashboard-carry"
 """The browser tab's ``sessionStorage`` key of its page's token (for a plain reload)."""
 
-RELOAD_KEEPS_RESULTS_JS = f"""
-(() => {{
-  // Once per page: a plain reload of a page that kept its token goes on with that token.
-  if (window.__dashboard_reload_checked) {{ return; }}
+RELOAD_TOKEN_JS = f"""
+// Every page says it is drawn; a plain reload also hands the server the token its tab kept
+// (once per page), in the same message or before it: the page's content is built then.
+if (!window.__dashboard_reload_checked) {{
   window.__dashboard_reload_checked = true;
   const navigation = performance.getEntriesByType("navigation")[0];
-  if (navigation === undefined || navigation.type !== "reload") {{ return; }}
-  let token = null;
-  try {{ token = sessionStorage.getItem({STORE_KEY!r}); }} catch (error) {{ return; }}
-  const url = new URL(window.location.href);
-  if (!token || url.searchParams.has({CARRY_KEY!r})) {{ return; }}
-  sessionStorage.removeItem({STORE_KEY!r});  // used once
-  url.searchParams.set({CARRY_KEY!r}, token);
-  window.location.replace(url.href);
-}})();
+  if (navigation !== undefined && navigation.type === "reload") {{
+    let token = null;
+    try {{
+      token = sessionStorage.getItem({STORE_KEY!r});
+      if (token) {{ sessionStorage.removeItem({STORE_KEY!r}); }}  // used once
+    }} catch (error) {{ token = null; }}
+    if (token) {{ data.token = token; }}
+  }}
+}}
+data.drawn = true;
 """
-"""Browser-side, in the template's header (drawn before the page's content is built): a
-reloaded page replaces itself with its tab's kept token, so the new session takes the old
-one's results over and says if the reload stopped a run."""
+"""Browser-side render script of the template's :class:`PageDrawn` pane: the
+page tells its new session that it is drawn, and a reloaded page hands over its tab's kept
+token first, so the session takes the old one's results over when it builds the page (and
+says if the reload stopped a run)."""
 
 
 def store_token_js(token: str | None) -> str:
@@ -152,3 +155,41 @@ def switch_url_js(token: str | None) -> str:
     if not token:
         return ""
     return f"url.searchParams.set({CARRY_KEY!r}, {token!r});"
+
+
+class PageDrawn(pn.reactive.ReactiveHTML):
+    """An invisible header pane that starts the page's build once the browser has drawn
+    the template: its render script (:data:`RELOAD_TOKEN_JS`) sets ``drawn``,
+    after setting ``token`` to the one its tab kept when the page is a plain reload (F5),
+    so the build always knows the token and takes the old session's results over.
+
+    A client that runs no script (a Bokeh client session) gets its build
+    ``FALLBACK_S`` seconds after it says the document is ready.
+    """
+
+    token = param.String(default="", doc="The kept token a reload of this tab brought.")
+    drawn = param.Boolean(default=False, doc="Set by the browser once the template is drawn.")
+
+    FALLBACK_S = 3.0
+
+    _template = '<span id="page_drawn"></span>'
+    _scripts = {"render": RELOAD_TOKEN_JS}  # noqa: RUF012 (Panel's class-level declaration)
+
+    def __init__(self, **params):
+        params.setdefault("width", 0)
+        params.setdefault("height", 0)
+        params.setdefault("margin", 0)
+        super().__init__(**params)
+        self._callback = None
+
+    def then(self, callback) -> None:
+        """Call ``callback`` once: when the page is drawn, or after the fallback delay."""
+        def once(*_args) -> None:
+            pending, self._callback = self._callback, None
+            if pending is not None:
+                pending()
+
+        self._callback = callback
+        self.param.watch(lambda event: once() if event.new else None, "drawn")
+        pn.state.onload(lambda: pn.state.curdoc.add_timeout_callback(
+            once, int(self.FALLBACK_S * 1000)))

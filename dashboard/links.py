@@ -455,7 +455,7 @@ def reload_when_session_lost(carry_token: str | None = None) -> pn.pane.HTML:
     ``carry_token`` (``dashboard.carry``), takes the old session's results over if the
     server still has them. A reconnection to a live session changes nothing. The script
     also keeps ``carry_token`` in the browser tab, so a plain reload keeps the results too
-    (``dashboard.carry.RELOAD_KEEPS_RESULTS_JS``)."""
+    (``dashboard.carry.RELOAD_TOKEN_JS``)."""
     script = (RELOAD_WHEN_SESSION_LOST_JS.replace("__CARRY__", switch_url_js(carry_token))
               .replace("__STORE__", store_token_js(carry_token)))
     return pn.pane.HTML(

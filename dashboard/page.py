@@ -154,6 +154,9 @@ class DashboardApp(pn.viewable.Viewer):
     """
 
     state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
+    reload_token = param.String(
+        default=None, allow_None=True, doc="The carry token a plain reload of the page's "
+        "browser tab brought (``dashboard.carry``), used when the URL has none.")
     location = param.Parameter(
         default=None, doc="Where the page's link lives (a ``panel.io.location.Location``): "
         "the served session's ``pn.state.location`` unless given; None: no link kept.")
@@ -221,7 +224,8 @@ class DashboardApp(pn.viewable.Viewer):
         carry = served_carry()
         if carry is None or self.location is None:
             return Claimed()
-        token = parse_query_string(self.location.search or "").get(CARRY_KEY)
+        token = parse_query_string(self.location.search or "").get(CARRY_KEY) \
+            or self.reload_token
         claimed = take_over(self.state, carry, token)
         self.carry_token = carry.register(self.state, running=self._running)
         pn.state.on_session_destroyed(

@@ -18,6 +18,7 @@ from conftest import (
     wait_for_http,
 )
 
+from dashboard.carry import PageDrawn
 from model import Bump, QuarterCar
 
 pytestmark = pytest.mark.browser
@@ -379,3 +380,57 @@ def worker_count(process: psutil.Process) -> int:
         except psutil.Error:
             pass
     return count
+
+
+def _pull_until_plotted(url: str, say_drawn: bool, timeout: float = 60.0) -> float:
+    """A Bokeh client session (no browser, so no page script) that says the document is
+    ready, and sets the header pane's ``drawn`` only if ``say_drawn``; seconds until the
+    time plot's data arrives."""
+    import threading
+
+    import panel.models.layout  # noqa: F401  (the page's Panel models, for the client)
+    import panel.models.tabulator  # noqa: F401
+    import panel.models.widgets  # noqa: F401
+    from bokeh.client import pull_session
+    from bokeh.events import DocumentReady
+
+    import dashboard.page  # noqa: F401  (the app's own models)
+
+    began = time.monotonic()
+    session = pull_session(url=url)
+    document = session.document
+    if say_drawn:
+        pane = next(m for m in list(document.models)
+                    if getattr(m, "data", None) is not None and "drawn" in m.data.properties())
+        pane.data.drawn = True
+    document.callbacks.send_event(DocumentReady())
+    connection = session._connection
+    threading.Thread(target=connection.loop_until_closed, daemon=True).start()
+
+    def plotted() -> bool:
+        try:
+            source = document.get_model_by_name("time:Current design")
+            return source is not None and len(source.data.get("t", [])) > 0
+        except RuntimeError:  # the client's loop changed the document while we looked
+            return False
+
+    try:
+        while time.monotonic() - began < timeout:
+            if plotted():
+                return time.monotonic() - began
+            time.sleep(0.05)
+        pytest.fail(f"no time plot within {timeout:.0f} s (drawn said: {say_drawn})")
+    finally:
+        connection.io_loop.add_callback(session.close)
+
+
+def test_a_client_that_runs_no_script_still_gets_its_page(server):
+    """The page's content is built when its header script says the template is drawn
+    (so a reloaded tab's token arrives first: dashboard.carry.PageDrawn); a client without
+    scripts gets it after the fallback delay instead of never."""
+    url, _process = server
+    _pull_until_plotted(url, say_drawn=True)  # a warm server: the model imported, compiled
+    said = _pull_until_plotted(url, say_drawn=True)
+    silent = _pull_until_plotted(url, say_drawn=False)
+    assert said < PageDrawn.FALLBACK_S, f"the drawn page took {said:.2f} s"
+    assert silent >= PageDrawn.FALLBACK_S, f"built after {silent:.2f} s, before the fallback"
