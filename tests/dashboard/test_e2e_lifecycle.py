@@ -397,15 +397,31 @@ def _pull_until_plotted(url: str, say_drawn: bool, timeout: float = 60.0) -> flo
     import dashboard.page  # noqa: F401  (the app's own models)
 
     began = time.monotonic()
-    session = pull_session(url=url)
-    document = session.document
-    if say_drawn:
-        pane = next(m for m in list(document.models)
-                    if getattr(m, "data", None) is not None and "drawn" in m.data.properties())
-        pane.data.drawn = True
-    document.callbacks.send_event(DocumentReady())
-    connection = session._connection
-    threading.Thread(target=connection.loop_until_closed, daemon=True).start()
+    client: dict = {}
+    connected = threading.Event()
+
+    def run_client() -> None:  # its own thread and loop (the test's thread may run one)
+        try:
+            session = pull_session(url=url)
+            client["session"] = session
+            if say_drawn:
+                pane = next(m for m in list(session.document.models)
+                            if getattr(m, "data", None) is not None
+                            and "drawn" in m.data.properties())
+                pane.data.drawn = True
+            session.document.callbacks.send_event(DocumentReady())
+        except Exception as error:  # reported by the test's thread
+            client["error"] = error
+            return
+        finally:
+            connected.set()
+        session._connection.loop_until_closed()
+
+    threading.Thread(target=run_client, daemon=True).start()
+    assert connected.wait(timeout), "the client session did not connect"
+    assert "error" not in client, client.get("error")
+    session = client["session"]
+    document, connection = session.document, session._connection
 
     def plotted() -> bool:
         try:
