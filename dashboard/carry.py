@@ -9,17 +9,20 @@ So each served page registers its session's ``AppState`` under a random token, w
 that page knows (it is in its theme switch's browser-side callback and its reload script,
 never in the URL the page shows or copies). The switch reloads with ``carry=<token>``, and
 so does a page that cannot reconnect to its session (``dashboard.links``). A plain reload
-(F5, the browser's reload button: a student whose page seems stuck) does the same: the page
-keeps its token in its browser tab's ``sessionStorage`` (:func:`store_token_js`, never
-shared with another tab, sent only back to this server), and the reloaded page sends it to
-its new session before the content is built (:data:`RELOAD_TOKEN_JS`); a new tab, a typed
-address or a followed link starts fresh. The new session
-claims the token once and takes the results over (the objects themselves: they are not
-changed after a run ends). The old session's state is held while the session lives; when it is
-destroyed (Bokeh cleans a closed page's session up after its unused-session lifetime) only
-its results are kept, for :data:`KEEP_S` seconds, and only if there are any, so a class
-opening and closing pages keeps nothing. A token is used once: the new page's URL is
-rewritten from its state without it at once, so a copied link never carries results.
+(F5, the browser's reload button: a student whose page seems stuck) and Back/Forward to the
+page do the same: the page keeps its token in its browser tab's ``sessionStorage`` with the
+tab's ``window.name`` (:func:`store_token_js`: never another tab's, not even one opened from
+it, which copies the storage but not the name), and the reloaded page sends it to its new
+session before the content is built (:data:`RELOAD_TOKEN_JS`); a new tab, a typed address or
+a followed link starts fresh. A second reload before the new page kept its own token
+presents the old one again, which then gives the new session's results (``forward``).
+The new session claims the token once and takes the results over (the objects themselves:
+they are not changed after a run ends). The old session's state is held while the session
+lives; when it is destroyed (Bokeh cleans a closed page's session up after its
+unused-session lifetime) only its results are kept, for :data:`KEEP_S` seconds, and only
+if there are any, so a class opening and closing pages keeps nothing. A token is used
+once: the new page's URL is rewritten from its state without it at once, so a copied link
+never carries results.
 """
 
 from __future__ import annotations
@@ -66,13 +69,18 @@ class ResultCarry:
 
     live: dict = field(default_factory=dict)  # token -> (state, running() -> names)
     kept: dict = field(default_factory=dict)  # token -> (expires at, results)
+    forward: dict = field(default_factory=dict)  # claimed token -> its claimer's token
 
-    def register(self, state, running=None) -> str:
+    def register(self, state, running=None, replaces: str | None = None) -> str:
         """A new token for ``state`` (a live session's ``AppState``); ``running()`` names
-        what the session is computing (for the new page to say it was stopped)."""
+        what the session is computing (for the new page to say it was stopped).
+        ``replaces``: the token this session claimed; presented again (a second reload
+        before this page kept its own token in the tab), it gives this session's results."""
         self._expire()
         token = secrets.token_urlsafe(16)
         self.live[token] = (state, running or tuple)
+        if replaces:
+            self.forward[replaces] = token
         return token
 
     def release(self, token: str) -> None:
@@ -89,6 +97,10 @@ class ResultCarry:
         self._expire()
         if not token:
             return Claimed()
+        seen = set()
+        while token in self.forward and token not in seen:  # claimed already: its claimer's
+            seen.add(token)
+            token = self.forward.pop(token)
         state, running = self.live.pop(token, (None, None))
         if state is not None:
             return Claimed(results_of(state), tuple(running()))
@@ -99,6 +111,10 @@ class ResultCarry:
         now = time.monotonic()
         for token in [t for t, (expires, _r) in self.kept.items() if expires < now]:
             del self.kept[token]
+        for token in [t for t, target in self.forward.items()
+                      if target not in self.live and target not in self.kept
+                      and target not in self.forward]:
+            del self.forward[token]
 
 
 def served_carry() -> ResultCarry | None:
@@ -121,18 +137,21 @@ STORE_KEY = "dashboard-carry"
 """The browser tab's ``sessionStorage`` key of its page's token (for a plain reload)."""
 
 RELOAD_TOKEN_JS = f"""
-// Every page says it is drawn; a plain reload also hands the server the token its tab kept
-// (once per page), in the same message or before it: the page's content is built then.
+// Every page says it is drawn; a reload (or Back/Forward to it) also hands the server the
+// token its tab kept (once per page), first: the page's content is built on this message.
 if (!window.__dashboard_reload_checked) {{
   window.__dashboard_reload_checked = true;
   const navigation = performance.getEntriesByType("navigation")[0];
-  if (navigation !== undefined && navigation.type === "reload") {{
-    let token = null;
-    try {{
-      token = sessionStorage.getItem({STORE_KEY!r});
-      if (token) {{ sessionStorage.removeItem({STORE_KEY!r}); }}  // used once
-    }} catch (error) {{ token = null; }}
-    if (token) {{ data.token = token; }}
+  const kinds = ["reload", "back_forward"];
+  if (navigation !== undefined && kinds.includes(navigation.type) && window.name) {{
+    let kept = null;
+    try {{ kept = JSON.parse(sessionStorage.getItem({STORE_KEY!r}) || "null"); }}
+    catch (error) {{ kept = null; }}
+    // Only this tab's: a tab opened from this one (window.open) starts with a copy of its
+    // sessionStorage, but not with its window.name.
+    if (kept && kept.tab === window.name && typeof kept.token === "string") {{
+      data.token = kept.token;
+    }}
   }}
 }}
 data.drawn = true;
@@ -144,10 +163,14 @@ says if the reload stopped a run)."""
 
 
 def store_token_js(token: str | None) -> str:
-    """Browser-side: keep this page's ``token`` in its tab, for a plain reload."""
+    """Browser-side: keep this page's ``token`` in its tab (with the tab's own name, which a
+    tab opened from it does not inherit), for a reload."""
     if not token:
         return ""
-    return f"try {{ sessionStorage.setItem({STORE_KEY!r}, {token!r}); }} catch (error) {{}}"
+    return ("try { if (!window.name) { window.name = 'dashboard-' + "
+            "Math.random().toString(36).slice(2); } "
+            f"sessionStorage.setItem({STORE_KEY!r}, JSON.stringify("
+            f"{{token: {token!r}, tab: window.name}})); }} catch (error) {{}}")
 
 
 def switch_url_js(token: str | None) -> str:

@@ -39,7 +39,8 @@ from dashboard.plots import wrapping_row
 from dashboard.replay import SwarmReplay, result_objective
 from dashboard.runner import BackgroundRun, RunUpdate
 from dashboard.state import AppState
-from model.optimise.problem import unsprung_natural_frequency
+from model.optimise.problem import SuspensionProblem, unsprung_natural_frequency
+from model.road import Bump, RandomRoad
 from model.vehicle import QuarterCar
 
 POLL_PERIOD_MS = 100
@@ -476,8 +477,9 @@ class OptimisationView(pn.viewable.Viewer):
                             result_objective(result, self.state.problem.objective)))
 
     def _show_session_result(self, result) -> None:
-        """Describe a result the session had before this page (a theme switch's reload)."""
-        self.result_pane.object = result_markdown(result, self.state.problem)
+        """Describe a result the session had before this page (a theme switch's reload), on
+        its own problem (the settings may have changed since the run)."""
+        self.result_pane.object = result_markdown(result, problem_of(result, self.state.problem))
         objective = result_objective(result, self.state.problem.objective)
         self.status_text.object = (
             f"This session's last run: {result.iterations:,} {steps_word(result.algorithm)}, "
@@ -684,6 +686,24 @@ def result_markdown(result, problem) -> str:
     cells = ((name.replace("|", "\\|"), value.replace("|", "\\|")) for name, value in rows)
     lines = ["| Best design | |", "|---|---|", *(f"| {name} | {value} |" for name, value in cells)]
     return "\n".join(lines)
+
+
+def problem_of(result, default):
+    """The ``SuspensionProblem`` ``result`` was computed on, rebuilt from its recorded
+    settings, else ``default`` (e.g. a result recorded without them)."""
+    described = (result.settings or {}).get("problem")
+    if not isinstance(described, dict) or described.get("type") != "SuspensionProblem":
+        return default
+    try:
+        return SuspensionProblem(
+            objective=described["objective"], mb=described["mb"], mw=described["mw"],
+            kt_bounds=tuple(described["kt_bounds"]), ks_bounds=tuple(described["ks_bounds"]),
+            cs_bounds=tuple(described["cs_bounds"]), f_lo=described["f_lo"],
+            f_hi=described["f_hi"], bump=Bump(**described["bump"]),
+            road=RandomRoad(**described["road"]), n_freq=described["n_freq"],
+        )
+    except Exception:  # an older or foreign description: the current problem
+        return default
 
 
 def paper_design_objective(problem) -> float | None:

@@ -51,9 +51,10 @@ CARRIED_LABELS = {
 
 RUNNING_LABELS = {
     "Optimisation": "the optimisation run", "Trade-off": "the trade-off run",
-    "Table 1": "the Table 1 sweep", "Paper check": "the paper check",
+    "Table 1": "the Table 1 sweep",
 }
-"""How the notice after a reload names the work the reload stopped."""
+"""How the notice after a reload names the work the reload stopped (the tabs whose work a
+closed page stops; the paper check has no Stop and finishes unseen)."""
 
 TAB_VIEWS = {
     "Time domain": TimeDomainView,
@@ -227,7 +228,7 @@ class DashboardApp(pn.viewable.Viewer):
         token = parse_query_string(self.location.search or "").get(CARRY_KEY) \
             or self.reload_token
         claimed = take_over(self.state, carry, token)
-        self.carry_token = carry.register(self.state, running=self._running)
+        self.carry_token = carry.register(self.state, running=self._running, replaces=token)
         pn.state.on_session_destroyed(
             lambda _context, token=self.carry_token: carry.release(token))
         return claimed
@@ -237,8 +238,9 @@ class DashboardApp(pn.viewable.Viewer):
         optimisation run stops about a second after the page's connection closes, before a
         reloaded page is built)."""
         views = getattr(self, "_views", {})
-        return [RUNNING_LABELS.get(title, title) for title, view in views.items()
-                if getattr(view, "running", False) or getattr(view, "stopped_unwatched", False)]
+        return [RUNNING_LABELS[title] for title, view in views.items()
+                if title in RUNNING_LABELS and (getattr(view, "running", False)
+                                                or getattr(view, "stopped_unwatched", False))]
 
     def _say_carried(self) -> None:
         notifications = pn.state.notifications
@@ -246,10 +248,16 @@ class DashboardApp(pn.viewable.Viewer):
             names = ", ".join(CARRIED_LABELS.get(name, name) for name in self.carried.results)
             notifications.info(f"Kept across the reload: {names}.", duration=8000)
         if self.carried.running:
-            going = ", ".join(self.carried.running)
-            self.state.message = (
-                f"The page reloaded while {going} was going, which stopped it; its settings "
-                "are kept: press Run to start it again.")
+            going = " and ".join(self.carried.running)
+            self.state.message = message = (
+                f"The page reloaded while {going} was going, which stopped it: press Run to "
+                "start it again.")
+
+            def clear(_event) -> None:  # a new result: the notice is old news
+                if self.state.message == message:
+                    self.state.message = ""
+
+            self.state.param.watch(clear, ["result", "sweep_result", "pareto_result"])
 
     # -- the link ----------------------------------------------------------------------
     def _page_values(self) -> tuple[str | None, bool, str | None, bool]:

@@ -165,8 +165,14 @@ class TradeoffView(pn.viewable.Viewer):
         self._build_widgets()
         self._layout = self._build_layout()
         self.state.car.param.watch(self._on_design_change, ["kt", "ks", "cs", "mb", "mw"])
-        if self.state.pareto_result is not None:
-            self.show_result(self.state.pareto_result)
+        if self.state.pareto_result is not None:  # the session's front (a reloaded page)
+            result = self.state.pareto_result
+            self.show_result(result)
+            self.status_text.object = (
+                f"This session's last front: {result.iterations:,} generations, "
+                f"{result.n_evaluations:,} evaluations: **{len(result.front):,}** designs, "
+                f"hypervolume **{result.hypervolume:.4f}** of the reference box (normalised "
+                "objectives).")
         if self.state.sensitivity_result is not None:
             self.show_sensitivity(self.state.sensitivity_result)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:

@@ -112,3 +112,32 @@ def test_a_table1_tab_built_with_the_sessions_sweep_shows_it():
     assert "This session's sweep: 4 runs" in view.status_text.object
     shown = view.table.value
     assert len(shown) == 4
+
+
+def test_a_second_reload_with_the_old_token_gets_the_new_sessions_results(run_result):
+    """F5 twice quickly: the second reload presents the first page's token again (the page
+    between had not kept its own yet); it gives the results of the session that claimed it."""
+    carry = ResultCarry()
+    first = AppState()
+    first.result = run_result
+    old = carry.register(first)
+    between = AppState()
+    assert take_over(between, carry, old).results == {"result": run_result}
+    carry.register(between, replaces=old)
+    last = AppState()
+    assert take_over(last, carry, old) == Claimed({"result": run_result})
+    assert last.result is run_result
+    assert carry.claim(old) == Claimed()  # once, as any token
+
+
+def test_a_kept_run_is_described_on_its_own_problem(run_result):
+    """The settings may change before a reload (another objective): the kept run's card
+    uses the problem the run was computed on, rebuilt from its settings."""
+    from dashboard.optimisation import problem_of, result_markdown
+
+    state = AppState()
+    state.problem.objective = "rms_ba_random"
+    rebuilt = problem_of(run_result, state.problem)
+    assert rebuilt.describe() == run_result.settings["problem"]
+    card = result_markdown(run_result, rebuilt)
+    assert f"{run_result.fun / 1e3:.2f} kN" in card and "m/s²" not in card.split("Unsprung")[0]

@@ -224,6 +224,21 @@ def test_a_theme_switch_after_a_run_keeps_the_run(browser, dashboard_url):
         other.get_by_role("button", name="▶ Run", exact=True).wait_for(timeout=UPDATE_TIMEOUT_MS)
         other.get_by_text("Ready.").first.wait_for(timeout=UPDATE_TIMEOUT_MS)
         assert other.get_by_text("This session's last run").count() == 0
+        # A tab opened from this one starts with a copy of its sessionStorage: reloaded at
+        # once, it still starts fresh, and this tab keeps its run.
+        with page.expect_popup() as popup:
+            page.evaluate("() => { window.open(window.location.href); }")
+        opened = popup.value
+        opened.reload(timeout=LOAD_TIMEOUT_MS)
+        opened.get_by_text("Ready.").first.wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert opened.get_by_text("This session's last run").count() == 0
+        # F5 twice in a row: still kept (the race in which the page between has claimed the
+        # token but not kept its own yet is test_carry's forwarding test).
+        page.reload(timeout=LOAD_TIMEOUT_MS)
+        page.reload(timeout=LOAD_TIMEOUT_MS)
+        kept = page.get_by_text("This session's last run: 40 iterations")
+        kept.wait_for(timeout=UPDATE_TIMEOUT_MS)
+        assert f"best {best}" in kept.first.inner_text()
         assert page.errors == [] and page.foreign == []
     finally:
         context.close()
