@@ -40,7 +40,6 @@ from dashboard.replay import SwarmReplay, result_objective
 from dashboard.runner import BackgroundRun, RunUpdate
 from dashboard.state import AppState
 from model.optimise.problem import SuspensionProblem, unsprung_natural_frequency
-from model.road import Bump, RandomRoad
 from model.vehicle import QuarterCar
 
 POLL_PERIOD_MS = 100
@@ -689,20 +688,14 @@ def result_markdown(result, problem) -> str:
 
 
 def problem_of(result, default):
-    """The ``SuspensionProblem`` ``result`` was computed on, rebuilt from its recorded
-    settings, else ``default`` (e.g. a result recorded without them)."""
+    """The ``SuspensionProblem`` ``result`` was computed on (rebuilt from its recorded
+    settings), else ``default`` (a result recorded without them, or of another problem)."""
     described = (result.settings or {}).get("problem")
-    if not isinstance(described, dict) or described.get("type") != "SuspensionProblem":
+    if not isinstance(described, dict):
         return default
     try:
-        return SuspensionProblem(
-            objective=described["objective"], mb=described["mb"], mw=described["mw"],
-            kt_bounds=tuple(described["kt_bounds"]), ks_bounds=tuple(described["ks_bounds"]),
-            cs_bounds=tuple(described["cs_bounds"]), f_lo=described["f_lo"],
-            f_hi=described["f_hi"], bump=Bump(**described["bump"]),
-            road=RandomRoad(**described["road"]), n_freq=described["n_freq"],
-        )
-    except Exception:  # an older or foreign description: the current problem
+        return SuspensionProblem.from_description(described)
+    except (KeyError, TypeError, ValueError):  # an older or foreign description
         return default
 
 

@@ -540,8 +540,24 @@ class SuspensionProblem(param.Parameterized):
         """Objective values and constraint violations of a batch ``X`` (N, 3) of [kt, ks, cs]."""
         return self.batch_evaluator()(X)
 
+    @classmethod
+    def from_description(cls, described: dict[str, Any]) -> SuspensionProblem:
+        """The problem :meth:`describe` described (e.g. a result's ``settings["problem"]``);
+        ``describe()`` of the new problem equals ``described``. KeyError, TypeError or
+        ValueError for another kind of description."""
+        if described.get("type") != "SuspensionProblem":
+            raise ValueError(f"not a SuspensionProblem description: {described.get('type')!r}")
+        return cls(
+            objective=described["objective"], objectives=list(described["objectives"]),
+            kt_bounds=tuple(described["kt_bounds"]), ks_bounds=tuple(described["ks_bounds"]),
+            cs_bounds=tuple(described["cs_bounds"]), mb=described["mb"], mw=described["mw"],
+            f_lo=described["f_lo"], f_hi=described["f_hi"], bump=Bump(**described["bump"]),
+            road=RandomRoad(**described["road"]), n_freq=described["n_freq"],
+        )
+
     def describe(self) -> dict[str, Any]:
-        """JSON-ready description, recorded in a result's settings."""
+        """JSON-ready description, recorded in a result's settings (read back by
+        :meth:`from_description`)."""
         return {
             "type": "SuspensionProblem",
             "objective": self.objective,

@@ -228,3 +228,22 @@ def test_describe_is_json_ready():
     assert json.loads(json.dumps(description)) == description
     assert description["bounds_reading"] == "printed"
     assert description["bump"]["half_height"] == 0.035
+
+
+def test_a_description_gives_back_the_same_problem():
+    """A result records its problem with describe(); from_description rebuilds it (the page
+    describes a kept run on its own problem), with the same objective values."""
+    problem = SuspensionProblem(
+        objective="rms_ba_random", mb=4000.0, mw=600.0, kt_bounds=(1.4e6, 2.1e6),
+        ks_bounds=(2e5, 2e6), cs_bounds=(1.2e4, 2e5), f_lo=9.5, f_hi=10.5,
+        bump=Bump(half_height=0.05, length=1.2, speed=3.0, start=0.3),
+        road=RandomRoad(G=8e-6, n=2.2, speed=15.0, f_min=0.5, f_max=25.0), n_freq=800,
+    )
+    described = json.loads(json.dumps(problem.describe()))  # as stored with a result
+    rebuilt = SuspensionProblem.from_description(described)
+    assert rebuilt.describe() == described
+    X = np.array([[1.8e6, 4e5, 2e4], [1.5e6, 1e6, 1.5e5]])
+    np.testing.assert_allclose(rebuilt.objective_values(X), problem.objective_values(X),
+                               rtol=1e-12)
+    with pytest.raises(ValueError, match="not a SuspensionProblem"):
+        SuspensionProblem.from_description({"type": "FunctionProblem"})
