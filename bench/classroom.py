@@ -468,6 +468,27 @@ def concurrent_runs(students: list[Student], timeout: float) -> list:
     return results, threads, started
 
 
+def timed_batch(server: Server, runners: list[Student], timeout: float, observer=None):
+    """Every runner presses Run at once (``observer``, if given, moves its slider while the
+    runs go): (results, makespan s, (web, rest) CPU s per run, the bench's clients' CPU s
+    per run, the observer's latencies)."""
+    cpu_a, own_a = server.cpu(), client_cpu(server)
+    began = time.monotonic()
+    results, threads, started = concurrent_runs(runners, timeout)
+    latencies = []
+    if observer is not None:
+        for event in started:
+            event.wait(timeout)
+        latencies = observer.latencies(3, until=lambda: not any(t.is_alive() for t in threads))
+    for thread in threads:
+        thread.join(timeout)
+    makespan = time.monotonic() - began
+    cpu_b, own_b = server.cpu(), client_cpu(server)
+    runs = len(runners)
+    run_cpu = tuple((b - a) / runs for a, b in zip(cpu_a, cpu_b, strict=True))
+    return results, makespan, run_cpu, (own_b - own_a) / runs, latencies
+
+
 def client_cpu(server: Server) -> float:
     """CPU s of this bench process and its children but the server's tree (the students'
     Bokeh clients, the observer's Chromium and Playwright): on this machine they share the
@@ -491,7 +512,7 @@ def batch_lines(label: str, done: list, makespan: float, alone, ideal: float,
     walls = [r[0] for r in done]
     return [
         f"   {label:15s}: median {statistics.median(walls) / alone[0]:.1f} x alone, last "
-          f"{makespan / alone[0]:.1f} x alone; makespan / (runs x alone / cores) = "
+        f"{makespan / alone[0]:.1f} x alone; makespan / (runs x alone / cores) = "
         f"{makespan / ideal:.2f}",
         f"                    {fmt(walls)}; makespan {makespan:.2f} s vs ideal {ideal:.2f} s; "
         f"worker elapsed median {statistics.median(r[1] for r in done):.2f} s; "
@@ -590,32 +611,14 @@ def main() -> None:  # noqa: C901, PLR0915  (one linear script)
             time.sleep(1.0)
             # 4: the runs' own figure, the observer's page open but left alone
             phase(f"{args.runs} runs at once, the observer idle")
-            cpu_a, own_a = server.cpu(), client_cpu(server)
-            t_batch = time.monotonic()
-            results, threads, started = concurrent_runs(runners, args.timeout)
-            for thread in threads:
-                thread.join(args.timeout)
-            makespan = time.monotonic() - t_batch
-            cpu_b, own_b = server.cpu(), client_cpu(server)
-            run_cpu_batch = tuple((b - a) / args.runs for a, b in zip(cpu_a, cpu_b, strict=True))
-            client_cpu_batch = (own_b - own_a) / args.runs
+            results, makespan, run_cpu_batch, client_cpu_batch, _ = timed_batch(
+                server, runners, args.timeout)
             time.sleep(1.0)
             # 3: the observer's slider while the runs go (and those runs' times beside it)
             if observer:
                 phase(f"{args.runs} runs at once, the observer moving the slider")
-                cpu_a, own_a = server.cpu(), client_cpu(server)
-                t_batch = time.monotonic()
-                busy_results, threads, started = concurrent_runs(runners, args.timeout)
-                for event in started:
-                    event.wait(args.timeout)
-                busy = observer.latencies(
-                    3, until=lambda: not any(t.is_alive() for t in threads))
-                for thread in threads:
-                    thread.join(args.timeout)
-                busy_makespan = time.monotonic() - t_batch
-                cpu_b, own_b = server.cpu(), client_cpu(server)
-                run_cpu_busy = tuple((b - a) / args.runs for a, b in zip(cpu_a, cpu_b, strict=True))
-                client_cpu_busy = (own_b - own_a) / args.runs
+                busy_results, busy_makespan, run_cpu_busy, client_cpu_busy, busy = timed_batch(
+                    server, runners, args.timeout, observer)
                 observer.close()
             close_all(runners)
             wait_cleanup(server)

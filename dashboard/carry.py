@@ -97,9 +97,7 @@ class ResultCarry:
         self._expire()
         if not token:
             return Claimed()
-        seen = set()
-        while token in self.forward and token not in seen:  # claimed already: its claimer's
-            seen.add(token)
+        while token in self.forward:  # claimed already: its claimer's (each a new token)
             token = self.forward.pop(token)
         state, running = self.live.pop(token, (None, None))
         if state is not None:

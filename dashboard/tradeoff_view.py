@@ -124,6 +124,12 @@ class SensitivityOutcome:
     error: str | None = None
 
 
+def front_summary(result) -> str:
+    """A finished front in words: its size and hypervolume (Markdown)."""
+    return (f"**{len(result.front):,}** designs, hypervolume **{result.hypervolume:.4f}** of "
+            "the reference box (normalised objectives)")
+
+
 class TradeoffView(pn.viewable.Viewer):
     """Multi-objective design: the front found live, a click inspects a design, Sobol bars."""
 
@@ -170,9 +176,7 @@ class TradeoffView(pn.viewable.Viewer):
             self.show_result(result)
             self.status_text.object = (
                 f"This session's last front: {result.iterations:,} generations, "
-                f"{result.n_evaluations:,} evaluations: **{len(result.front):,}** designs, "
-                f"hypervolume **{result.hypervolume:.4f}** of the reference box (normalised "
-                "objectives).")
+                f"{result.n_evaluations:,} evaluations: {front_summary(result)}.")
         if self.state.sensitivity_result is not None:
             self.show_sensitivity(self.state.sensitivity_result)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
@@ -407,8 +411,7 @@ class TradeoffView(pn.viewable.Viewer):
             f"Finished after {result.iterations:,} generations, {result.n_evaluations:,} "
             f"evaluations, {result.elapsed:.1f} s "
             f"({STOP_REASONS.get(result.stop_reason, result.stop_reason)}): front of "
-            f"**{len(result.front):,}** designs, hypervolume **{result.hypervolume:.4f}** of the "
-            "reference box (normalised objectives).")
+            f"{front_summary(result)}.")
         pn.state.execute(lambda: self.state.param.update(pareto_result=result), schedule=True)
 
     def show_result(self, result) -> None:
