@@ -204,13 +204,22 @@ class PageDrawn(pn.reactive.ReactiveHTML):
         self._callback = None
 
     def then(self, callback) -> None:
-        """Call ``callback`` once: when the page is drawn, or after the fallback delay."""
+        """Call ``callback`` once: when the page is drawn, or after the fallback delay.
+
+        Never before the session's ``document_ready``: the page's ``drawn`` message can reach
+        the server first (its render script runs before the page is idle), and Panel drops
+        the model changes made in a session it does not count as connected yet
+        (``pn.io.hold`` hands them to the document's first full serialisation, which has
+        already happened), so a build there would leave the page on its loading indicator.
+        ``pn.state.onload`` runs the build at once once the session is loaded, or on its
+        ``document_ready``.
+        """
         def once(*_args) -> None:
             pending, self._callback = self._callback, None
             if pending is not None:
                 pending()
 
         self._callback = callback
-        self.param.watch(lambda event: once() if event.new else None, "drawn")
+        self.param.watch(lambda event: pn.state.onload(once) if event.new else None, "drawn")
         pn.state.onload(lambda: pn.state.curdoc.add_timeout_callback(
             once, int(self.FALLBACK_S * 1000)))

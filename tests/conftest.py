@@ -11,6 +11,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 from collections.abc import Iterator
@@ -30,6 +31,10 @@ CHROMIUM_ARGS = [
     "--disable-sync",
 ]
 ARTIFACTS = REPO_ROOT / "artifacts"
+SERVER_LOGS: list[Path] = []
+"""The log files of the servers this test session started (newest last)."""
+LOG_TAIL_LINES = 60
+TEST_STARTED = pytest.StashKey[float]()
 
 
 def free_port() -> int:
@@ -50,7 +55,7 @@ def wait_for_http(
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if process is not None and process.poll() is not None:
-            output = process.stdout.read() if process.stdout else ""
+            output = server_output(process)[-20_000:]
             raise RuntimeError(f"server exited with {process.returncode}:\n{output}")
         try:
             with urllib.request.urlopen(url, timeout=60) as response:
@@ -62,21 +67,35 @@ def wait_for_http(
 
 
 def start_server(command: list[str], url: str, env: dict | None = None) -> subprocess.Popen:
-    """Start a server subprocess in the repository root and wait until ``url`` answers."""
+    """Start a server subprocess in the repository root and wait until ``url`` answers.
+
+    Its output goes to a log file (``server_output``), never to an undrained pipe: a server
+    that fills a pipe's buffer blocks on its next log line. A failing test that used a
+    server gets the end of that server's log in its report (``pytest_runtest_makereport``).
+    """
+    log = tempfile.NamedTemporaryFile(  # noqa: SIM115 (closed in stop_server)
+        "w+", prefix="server-", suffix=".log", delete=False)
     process = subprocess.Popen(
         command,
         cwd=REPO_ROOT,
-        env={**os.environ, **(env or {})},
-        stdout=subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})},
+        stdout=log,
         stderr=subprocess.STDOUT,
         text=True,
     )
+    process.log = log
+    SERVER_LOGS.append(Path(log.name))
     try:
         wait_for_http(url, process=process)
     except Exception:
         stop_server(process)
         raise
     return process
+
+
+def server_output(process: subprocess.Popen) -> str:
+    """Everything ``process`` (started by :func:`start_server`) has printed so far."""
+    return Path(process.log.name).read_text(errors="replace")
 
 
 def stop_server(process: subprocess.Popen) -> None:
@@ -86,6 +105,7 @@ def stop_server(process: subprocess.Popen) -> None:
     except subprocess.TimeoutExpired:
         process.kill()
         process.wait()
+    process.log.close()
 
 
 def panel_serve_command(port: int, app: str = "dashboard/app.py") -> list[str]:
@@ -137,3 +157,26 @@ def dashboard_url() -> Iterator[str]:
     process = start_server(panel_serve_command(port), url)
     yield url
     stop_server(process)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A failing or erroring test gets the end of every server log written to while it ran
+    (a page that never became ready says why only there: a traceback, a refused socket)."""
+    outcome = yield
+    report = outcome.get_result()
+    if call.when == "setup":
+        item.stash[TEST_STARTED] = call.start
+    if not report.failed:
+        return
+    since = item.stash.get(TEST_STARTED, call.start)
+    for path in SERVER_LOGS:
+        try:
+            if path.stat().st_mtime < since:
+                continue
+            lines = path.read_text(errors="replace").splitlines()
+        except OSError:
+            continue
+        report.sections.append(
+            (f"server log {path.name} (last {LOG_TAIL_LINES} lines)",
+             "\n".join(lines[-LOG_TAIL_LINES:])))

@@ -13,6 +13,7 @@ from conftest import (
     free_port,
     open_tab,
     panel_serve_command,
+    server_output,
     start_server,
     stop_server,
     wait_for_http,
@@ -366,7 +367,7 @@ def test_sigterm_stops_the_runs_and_exits_within_two_seconds_quietly():
     finally:
         if process.poll() is None:
             process.kill()
-    output = process.stdout.read()
+    output = server_output(process)
     assert took <= 2.0, f"exited {took:.2f} s after SIGTERM"
     assert "Task exception was never retrieved" not in output
     assert "Failed sending message" not in output
@@ -438,6 +439,44 @@ def _pull_until_plotted(url: str, say_drawn: bool, timeout: float = 60.0) -> flo
         pytest.fail(f"no time plot within {timeout:.0f} s (drawn said: {say_drawn})")
     finally:
         connection.io_loop.add_callback(session.close)
+
+
+HOLD_AFTER_DRAWN_JS = """(() => {
+  // Everything the page sends after its header pane's 'drawn' change (document_ready among
+  // it) waits 1.5 s, in order: what a loaded server or network does to a first page.
+  const send = WebSocket.prototype.send;
+  let state = "pass";
+  const held = [];
+  WebSocket.prototype.send = function (data) {
+    if (state === "hold") { held.push([this, data]); return; }
+    const sent = send.call(this, data);
+    if (state === "pass" && typeof data === "string" && data.includes('"attr":"drawn"')) {
+      state = "hold";
+      setTimeout(() => { state = "sent"; for (const [socket, d] of held) send.call(socket, d); },
+                 1500);
+    }
+    return sent;
+  };
+})();"""
+
+
+def test_a_page_whose_document_ready_arrives_late_still_gets_its_content(browser, server):
+    """The header pane's 'drawn' message can reach the server before the page's
+    document_ready; a page built in between lost its whole content (Panel drops the changes of
+    a session it does not count as connected), and stayed on its loading indicator for good:
+    once in about 60 first pages of a fresh server, on CI. The build now waits for both."""
+    url, _process = server
+    pso = reference_max_dtl_kn("paper_pso")
+    context, page = new_page(browser)
+    try:
+        page.add_init_script(HOLD_AFTER_DRAWN_JS)
+        page.goto(url, timeout=LOAD_TIMEOUT_MS)
+        page.wait_for_function(READY_JS, timeout=UPDATE_TIMEOUT_MS)
+        page.wait_for_function(f"() => Math.abs(({MAX_DTL_JS})() - {pso}) < 0.01",
+                               timeout=UPDATE_TIMEOUT_MS)  # the default design's response
+        assert page.errors == []
+    finally:
+        context.close()
 
 
 def test_a_client_that_runs_no_script_still_gets_its_page(server):
