@@ -31,6 +31,7 @@ from bokeh.plotting import figure
 
 from model.road import Bump
 
+from .bokeh_speed import drop_spare_glyphs
 from .theme import NEUTRAL_COLOR, SCHEMATIC_COLORS
 
 DEFAULT_SPEED = float(Bump.param.speed.default)
@@ -325,28 +326,29 @@ def _schematic_figure(sources: dict[str, ColumnDataSource], exaggeration: float)
     # colours from dashboard.theme, legible on every mode; text sizes from the document's
     # theme (title, labels), so large type enlarges them
     road = sources["road"]
-    fig.varea(x="x", y1="y1", y2="y", source=road, fill_color=NEUTRAL_COLOR, fill_alpha=0.35,
-              name="ground")
-    fig.line("x", "y", source=road, line_color=NEUTRAL_COLOR, line_width=2.5,
-             name="road_line")
+    lean = drop_spare_glyphs  # nothing here is selected or muted
+    lean(fig.varea(x="x", y1="y1", y2="y", source=road, fill_color=NEUTRAL_COLOR,
+                   fill_alpha=0.35, name="ground"))
+    lean(fig.line("x", "y", source=road, line_color=NEUTRAL_COLOR, line_width=2.5,
+                  name="road_line"))
     for level in (WHEEL_CENTER_REST, BODY_CENTER_REST):
         fig.add_layout(Span(location=level, dimension="width", line_dash="dotted",
                             line_color=NEUTRAL_COLOR, line_width=1, name="rest_level"))
-    fig.line("x", "y", source=sources["tyre"], line_color=NEUTRAL_COLOR, line_width=2,
-             name="tyre_spring")
+    lean(fig.line("x", "y", source=sources["tyre"], line_color=NEUTRAL_COLOR, line_width=2,
+                  name="tyre_spring"))
     wheel = SCHEMATIC_COLORS["wheel"]
-    fig.patch("x", "y", source=sources["wheel"], fill_color=wheel, line_color=wheel,
-              name="wheel")
-    fig.line("x", "y", source=sources["spring"], line_color=SCHEMATIC_COLORS["spring"],
-             line_width=2.5, name="suspension_spring")
-    fig.line("x", "y", source=sources["damper"], line_color=SCHEMATIC_COLORS["damper"],
-             line_width=3, name="damper")
+    lean(fig.patch("x", "y", source=sources["wheel"], fill_color=wheel, line_color=wheel,
+                   name="wheel"))
+    lean(fig.line("x", "y", source=sources["spring"], line_color=SCHEMATIC_COLORS["spring"],
+                  line_width=2.5, name="suspension_spring"))
+    lean(fig.line("x", "y", source=sources["damper"], line_color=SCHEMATIC_COLORS["damper"],
+                  line_width=3, name="damper"))
     body = SCHEMATIC_COLORS["body"]
-    fig.patch("x", "y", source=sources["body"], fill_color=body, line_color=body,
-              line_width=1.5, name="body")
-    fig.text("x", "y", text="text", source=sources["labels"], text_align="center",
-             text_baseline="middle", text_color="color", text_font_style="bold",
-             name="part_labels")
+    lean(fig.patch("x", "y", source=sources["body"], fill_color=body, line_color=body,
+                   line_width=1.5, name="body"))
+    lean(fig.text("x", "y", text="text", source=sources["labels"], text_align="center",
+                  text_baseline="middle", text_color="color", text_font_style="bold",
+                  name="part_labels"))
     return fig
 
 

@@ -31,6 +31,7 @@ import threading
 import numpy as np
 import panel as pn
 
+from dashboard.bokeh_speed import skip_callback_diagnostics  # (and cheaper Bokeh reads)
 from dashboard.carry import PageDrawn
 from dashboard.client_fixes import install_reconnect_fix, quiet_closed_websocket_writes
 from dashboard.messages import readable_exception
@@ -239,6 +240,7 @@ def create_app(state=None) -> pn.template.FastListTemplate:
     drawn = PageDrawn()
     template.header.append(drawn)  # F5: the new page takes the old one's results over
     if _served():
+        skip_callback_diagnostics()  # a served page: no signature checks per callback
         preload_once_per_process()
         install_reconnect_fix(pn.state.curdoc)
         quiet_closed_websocket_writes()  # the server's loop (this runs on it), once

@@ -53,6 +53,7 @@ from bokeh.models import (
 )
 from bokeh.plotting import figure
 
+from dashboard.bokeh_speed import drop_spare_glyphs
 from dashboard.theme import DESIGN_PALETTE, LINE_DASHES, ROAD_COLOR
 
 CURRENT_LABEL = "Current design"
@@ -333,10 +334,10 @@ class TimeHistoryFigures:
         color = design_color(label)
         renderers = []
         for key in ("ba", "sws", "dtl"):
-            renderer = self.figures[key].line(
+            renderer = drop_spare_glyphs(self.figures[key].line(
                 "t", key, source=source, color=color, name=f"time:{label}:{key}",
                 **_line_style(label),
-            )
+            ))
             renderers.append(renderer)
             if label == CURRENT_LABEL:
                 self.figures[key].add_tools(
@@ -392,8 +393,8 @@ def time_history_figures(responses: Mapping[str, object]) -> TimeHistoryFigures:
     for key in ("ba", "sws", "dtl"):
         figures[key] = _time_figure(key, x_range=road_fig.x_range)
     road_source = ColumnDataSource(road_history_data(first), name=source_name("time", "road"))
-    road_fig.line("t", "road", source=road_source, color=ROAD_COLOR, line_width=2,
-                  name="road")
+    drop_spare_glyphs(road_fig.line("t", "road", source=road_source, color=ROAD_COLOR,
+                                     line_width=2, name="road"))
     legend = Legend(items=[], orientation="horizontal", location="top_left",
                     click_policy="hide")
     figures["ba"].add_layout(legend, "above")
@@ -454,7 +455,8 @@ class FrequencyFigures:
                 continue  # the road PSD is the same for every design: draw it once
             style = ({"color": ROAD_COLOR, "line_width": 2} if key == "road"
                      else {"color": color, **_line_style(label)})
-            renderers.append(fig.line("f", key, source=source, name=f"psd:{label}:{key}", **style))
+            renderers.append(drop_spare_glyphs(
+                fig.line("f", key, source=source, name=f"psd:{label}:{key}", **style)))
         design_renderers = [r for r in renderers if not r.name.endswith(":road")]
         legend = self.figures["ba"].select_one({"type": Legend})
         legend.items.append(LegendItem(label=label, renderers=[design_renderers[0]]))

@@ -13,7 +13,6 @@ from conftest import (
     free_port,
     open_tab,
     panel_serve_command,
-    server_output,
     start_server,
     stop_server,
     wait_for_http,
@@ -367,7 +366,7 @@ def test_sigterm_stops_the_runs_and_exits_within_two_seconds_quietly():
     finally:
         if process.poll() is None:
             process.kill()
-    output = server_output(process)
+    output = process.stdout.read()
     assert took <= 2.0, f"exited {took:.2f} s after SIGTERM"
     assert "Task exception was never retrieved" not in output
     assert "Failed sending message" not in output
