@@ -211,15 +211,26 @@ class PageDrawn(pn.reactive.ReactiveHTML):
         the model changes made in a session it does not count as connected yet
         (``pn.io.hold`` hands them to the document's first full serialisation, which has
         already happened), so a build there would leave the page on its loading indicator.
-        ``pn.state.onload`` runs the build at once once the session is loaded, or on its
-        ``document_ready``.
+        So a ``drawn`` that comes first waits for ``document_ready``, and the build then
+        runs on the next tick, not inside the handling of that message: built there, with
+        pages opening at once, later patches sent some of its models (stylesheets) again in
+        full, which the client already had ("reference already known"; measured, and tested
+        in ``test_e2e_lifecycle``).
         """
         def once(*_args) -> None:
             pending, self._callback = self._callback, None
             if pending is not None:
                 pending()
 
+        def on_drawn(event) -> None:
+            if not event.new:
+                return
+            if pn.state.loaded:
+                once()
+            else:  # after, not inside, the handling of the page's document_ready
+                pn.state.onload(lambda: pn.state.curdoc.add_next_tick_callback(once))
+
         self._callback = callback
-        self.param.watch(lambda event: pn.state.onload(once) if event.new else None, "drawn")
+        self.param.watch(on_drawn, "drawn")
         pn.state.onload(lambda: pn.state.curdoc.add_timeout_callback(
             once, int(self.FALLBACK_S * 1000)))

@@ -105,7 +105,9 @@ def stop_server(process: subprocess.Popen) -> None:
     except subprocess.TimeoutExpired:
         process.kill()
         process.wait()
-    process.log.close()
+    log = getattr(process, "log", None)  # started by start_server (a bench may start its own)
+    if log is not None:
+        log.close()
 
 
 def panel_serve_command(port: int, app: str = "dashboard/app.py") -> list[str]:

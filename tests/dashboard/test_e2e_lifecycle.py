@@ -488,3 +488,40 @@ def test_a_client_that_runs_no_script_still_gets_its_page(server):
     silent = _pull_until_plotted(url, say_drawn=False)
     assert said < PageDrawn.FALLBACK_S, f"the drawn page took {said:.2f} s"
     assert silent >= PageDrawn.FALLBACK_S, f"built after {silent:.2f} s, before the fallback"
+
+
+def test_pages_opened_at_once_get_each_model_sent_once(server, monkeypatch):
+    """Ten Bokeh client sessions at once (a class arriving): no page is sent a model it
+    already has. With the build run inside the server's handling of the page's
+    document_ready, later patches sent stylesheet models again in full ("reference already
+    known" in the client, 4-12 times in six pages); it now runs on the tick after it."""
+    import threading
+
+    from bokeh.core import serialization
+
+    url, _process = server
+    _pull_until_plotted(url, say_drawn=True)  # a warm server
+    resent: list[str] = []
+    decode = serialization.Deserializer._decode_object_ref
+
+    def counting_decode(self, obj):
+        if obj["id"] in self._references:
+            resent.append(obj["name"])
+        return decode(self, obj)
+
+    monkeypatch.setattr(serialization.Deserializer, "_decode_object_ref", counting_decode)
+    errors: list[BaseException] = []
+
+    def student() -> None:
+        try:
+            _pull_until_plotted(url, say_drawn=True)
+        except BaseException as error:  # reported below, on the test's thread
+            errors.append(error)
+
+    students = [threading.Thread(target=student) for _ in range(10)]
+    for thread in students:
+        thread.start()
+    for thread in students:
+        thread.join(120)
+    assert not errors, errors
+    assert resent == []
