@@ -22,31 +22,17 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import panel as pn  # noqa: E402
-from bokeh.core.has_props import HasProps  # noqa: E402
-from bokeh.core.property.container import Dict  # noqa: E402
 from bokeh.document import Document  # noqa: E402
 
 from dashboard import bokeh_speed  # noqa: E402
 
-FAST = {
-    (HasProps, "__init__"): bokeh_speed.has_props_init,
-    (HasProps, "query_properties_with_values"): bokeh_speed.query_properties_with_values,
-    (HasProps, "_overridden_defaults"): classmethod(bokeh_speed.overridden_defaults),
-    (HasProps, "themed_values"): bokeh_speed.themed_values,
-    (Dict, "validate"): bokeh_speed.dict_validate,
-}
-OWN = {
-    (HasProps, "__init__"): bokeh_speed.ORIGINAL_INIT,
-    (HasProps, "query_properties_with_values"): bokeh_speed.ORIGINAL_QUERY,
-    (HasProps, "_overridden_defaults"): classmethod(bokeh_speed.ORIGINAL_OVERRIDDEN_DEFAULTS),
-    (HasProps, "themed_values"): bokeh_speed.ORIGINAL_THEMED_VALUES,
-    (Dict, "validate"): bokeh_speed.ORIGINAL_DICT_VALIDATE,
-}
+OWN, CHEAPER = 0, 1
+"""Which side of ``bokeh_speed.replacements()`` to use."""
 
 
-def use(variant: dict) -> None:
-    for (owner, name), function in variant.items():
-        setattr(owner, name, function)
+def use(side: int) -> None:
+    for (owner, name), functions in bokeh_speed.replacements().items():
+        setattr(owner, name, functions[side])
 
 
 def build_once() -> tuple[float, float, float, int]:
@@ -68,7 +54,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7, help="builds per variant")
     args = parser.parse_args()
-    variants = {"bokeh_speed": FAST, "Bokeh own": OWN}
+    variants = {"bokeh_speed": CHEAPER, "Bokeh own": OWN}
     for variant in variants.values():  # imports, numba, caches: warm both
         use(variant)
         build_once()
@@ -78,7 +64,7 @@ def main() -> None:
             use(variant)
             gc.collect()
             rows[name].append(build_once())
-    use(FAST)
+    use(CHEAPER)
     totals = {}
     print(f"one page, median of {args.repeats} (CPU ms): app, models, serialise = total")
     for name, runs in rows.items():

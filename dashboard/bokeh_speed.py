@@ -27,9 +27,9 @@ so nothing it read there was new). Values, their order, errors and messages are
 unchanged: ``tests/dashboard/test_bokeh_speed.py`` compares each with Bokeh's own over
 every model of a built page, light and dark, under a theme, and the errors over valid and
 invalid dicts. One difference: a required property never set no longer raises while its
-model is serialised (it was not in the message either way). Measured in-process, one page
-built and serialised: 865 ms of CPU before, 561 ms after (``bench/classroom.py`` has the
-served figures). Idempotent; remove when Bokeh does the same.
+model is serialised (it was not in the message either way). ``bench/page_build.py``
+measures one page with each code path, ``bench/classroom.py`` the served figures (the
+README has both). Idempotent; remove when Bokeh does the same.
 
 :func:`drop_spare_glyphs` takes two models off each line: ``figure.line`` and
 ``figure.patch`` give a renderer a faded copy of its glyph for non-selected points and one
@@ -160,15 +160,26 @@ def skip_callback_diagnostics() -> None:
     settings.perform_error_diagnostics.set_value(False)
 
 
+def replacements() -> dict[tuple[type, str], tuple[object, object]]:
+    """``(owner, attribute) -> (Bokeh's own, the cheaper one)`` for each replaced step (what
+    :func:`install` sets; ``bench/page_build.py`` switches between the two)."""
+    return {
+        (HasProps, "__init__"): (ORIGINAL_INIT, has_props_init),
+        (HasProps, "_overridden_defaults"): (classmethod(ORIGINAL_OVERRIDDEN_DEFAULTS),
+                                             classmethod(overridden_defaults)),
+        (HasProps, "themed_values"): (ORIGINAL_THEMED_VALUES, themed_values),
+        (HasProps, "query_properties_with_values"): (ORIGINAL_QUERY,
+                                                     query_properties_with_values),
+        (Dict, "validate"): (ORIGINAL_DICT_VALIDATE, dict_validate),
+    }
+
+
 def install() -> None:
-    """Put the cheaper reads in place on ``HasProps`` and ``Dict`` (once)."""
+    """Put the cheaper steps in place on ``HasProps`` and ``Dict`` (once)."""
     if getattr(HasProps, _MARK, False):
         return
-    Dict.validate = dict_validate
-    HasProps.__init__ = has_props_init
-    HasProps._overridden_defaults = classmethod(overridden_defaults)
-    HasProps.themed_values = themed_values
-    HasProps.query_properties_with_values = query_properties_with_values
+    for (owner, name), (_own, cheaper) in replacements().items():
+        setattr(owner, name, cheaper)
     setattr(HasProps, _MARK, True)
 
 

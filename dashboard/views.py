@@ -15,10 +15,7 @@ from collections.abc import Callable, Hashable
 import panel as pn
 import param
 
-from . import (
-    bokeh_speed,  # noqa: F401  (cheaper Bokeh property reads)
-    panel_fixes,  # noqa: F401  (local stylesheets for hidden tabs' panes)
-)
+from . import panel_fixes  # noqa: F401  (local stylesheets for hidden tabs' panes)
 from .messages import readable_error
 from .plots import CURRENT_LABEL, OPTIMUM_LABEL
 from .state import AppState

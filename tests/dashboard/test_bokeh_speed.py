@@ -30,7 +30,8 @@ def serialised(model) -> bool:
 
 
 def page_document(mode: str) -> Document:
-    """A document holding the whole page of ``mode`` (its sidebar and every tab)."""
+    """A document holding the page of ``mode`` as first sent: its sidebar and its first
+    tab (the tabs are dynamic)."""
     from dashboard.page import DashboardApp
 
     app = DashboardApp(location=Location(search=f"?theme={mode}"))
