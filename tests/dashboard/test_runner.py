@@ -109,8 +109,14 @@ def test_a_real_swarm_stopped_mid_run_reports_stopped_and_fewer_iterations():
     result = drained.result
     assert result.stop_reason == "stopped"
     assert 1 <= result.iterations < 10**6
-    # The sphere's minimum is 0 at (0.25, 0.25): even a short run gets close.
-    assert result.fun < 1e-2
+    # Stopped between iterations, the run is the same seed's run of that many iterations
+    # (constant inertia: nothing depends on the budget). How close to the sphere's minimum
+    # it got depends on when Stop came: 2 iterations on a loaded machine are 0.076 away.
+    whole = ParticleSwarm(n_particles=20, n_iterations=result.iterations, seed=3).optimize(
+        sphere_problem()
+    )
+    assert result.fun == whole.fun and result.x == whole.x
+    assert result.n_evaluations == whole.n_evaluations == 20 * (result.iterations + 1)
 
 
 def test_the_run_uses_a_snapshot_of_the_settings():
