@@ -51,7 +51,7 @@ CARRIED_LABELS = {
 
 RUNNING_LABELS = {
     "Optimisation": "the optimisation run", "Trade-off": "the trade-off run",
-    "Table 1": "the Table 1 sweep",
+    "Table 1": "the Table 1 sweep", "Paper check": "the paper check",
 }
 """How the notice after a reload names the work the reload stopped (the tabs whose work a
 closed page stops; the paper check has no Stop and finishes unseen)."""
@@ -257,7 +257,8 @@ class DashboardApp(pn.viewable.Viewer):
                 if self.state.message == message:
                     self.state.message = ""
 
-            self.state.param.watch(clear, ["result", "sweep_result", "pareto_result"])
+            self.state.param.watch(clear, ["result", "sweep_result", "pareto_result",
+                                           "paper_report"])
 
     # -- the link ----------------------------------------------------------------------
     def _page_values(self) -> tuple[str | None, bool, str | None, bool]:

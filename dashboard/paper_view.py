@@ -16,13 +16,19 @@ from __future__ import annotations
 import html
 import math
 import threading
+from types import SimpleNamespace
 
 import panel as pn
 import param
 
 from dashboard.design_card import ROWS, card_table
 from dashboard.entries import ParamEntry
-from dashboard.optimisation import BOUNDS_LABELS, on_page
+from dashboard.optimisation import (
+    BOUNDS_LABELS,
+    AbandonedSessionWatch,
+    PagePoller,
+    on_page,
+)
 from dashboard.plots import (
     GA_LABEL,
     PSO_LABEL,
@@ -35,12 +41,14 @@ from dashboard.state import AppState
 from dashboard.table1 import KN_PER_N, Table1Heatmaps, partial_result
 from dashboard.theme import TAG_TEXT_COLOR
 from model.assess.card import DesignCard, assess
+from model.optimise.service import CallCancelled
 from model.optimise.sweep import PAPER_ITERATIONS, PAPER_PARTICLES, SweepResult, Table1Sweep
 from model.paper import (
     CONTRADICTED,
     NOT_REPRODUCED,
     REPRODUCED,
     UNDER_INTERPRETATION,
+    CheckStopped,
     PaperReading,
     PaperReport,
     check_paper,
@@ -61,7 +69,9 @@ TAG_COLORS = {
 """Background colour of each evidence tag: pale, with :data:`TAG_TEXT_COLOR` text on it in
 every theme (the tag's name is written in the cell too: never colour alone)."""
 
-POLL_PERIOD_MS = 250
+POLL_PERIOD_MS = 100
+"""Milliseconds between two looks at a running check (its progress; whether its page went
+away: a closed tab's check then stops within ``DISCONNECT_GRACE_S`` + this + ~0.15 s)."""
 
 
 def _number(value: float) -> str:
@@ -295,9 +305,14 @@ class PaperCheckView(pn.viewable.Viewer):
         self._worker: threading.Thread | None = None
         self._progress = (0, 1, "")
         self._outcome: PaperReport | Exception | None = None
-        self._poller = None
+        self._stop = threading.Event()
+        self._poller = PagePoller(self.poll, period_ms=POLL_PERIOD_MS)
+        self._watch = AbandonedSessionWatch()
         self.run_button = pn.widgets.Button(label="Run the paper check", color="primary")
         self.run_button.on_click(self._start)
+        self.stop_button = pn.widgets.Button(label="■ Stop check", color="danger", width=130,
+                                             disabled=True)
+        self.stop_button.on_click(lambda _event: self.stop_check())
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, width=300)
         self.status = pn.pane.Markdown("", sizing_mode="stretch_width")
         self.table = pn.pane.HTML(
@@ -318,7 +333,8 @@ class PaperCheckView(pn.viewable.Viewer):
                 options={"0.05 m": 0.05, "0.035 m (printed)": 0.035})),
         )
         self._seeds_entry = ParamEntry(self, "seeds", label="Swarm runs per reading (1-10)",
-                                       width=180, sizing_mode="fixed")
+                                       width=180, sizing_mode="fixed",
+                                       css_classes=["paper-seeds"])
         self.seeds_input = self._seeds_entry.widget
         self.table1_heatmaps = paper_check_heatmaps()
         self.table1_caption = pn.pane.Markdown("", sizing_mode="stretch_width")
@@ -326,6 +342,8 @@ class PaperCheckView(pn.viewable.Viewer):
         self.state.param.watch(lambda _event: on_page(self._show_table1), "sweep_result")
         if self.state.paper_report is not None:
             self._show(self.state.paper_report)
+        if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
+            pn.state.on_session_destroyed(self._on_session_destroyed)
 
     def _show_table1(self) -> None:
         result = self.state.sweep_result
@@ -341,18 +359,22 @@ class PaperCheckView(pn.viewable.Viewer):
             for name in ("speed_unit", "bounds", "table1_half_height")
         })
         self.running = True
-        self.run_button.disabled = True
+        self.run_button.disabled, self.stop_button.disabled = True, False
         self.progress.visible, self.progress.value = True, 0
         self.status.object = "Checking the claims..."
         self._outcome = None
+        self._progress = (0, 1, "")
+        self._stop = threading.Event()
+        self._watch.reset()
         self._worker = threading.Thread(
-            target=self._work, args=(reading, self.seeds), daemon=True, name="paper-check"
+            target=self._work, args=(reading, self.seeds, self._stop), daemon=True,
+            name="paper-check",
         )
         self._worker.start()
         if pn.state.curdoc is not None:
-            self._poller = pn.state.add_periodic_callback(self.poll, period=POLL_PERIOD_MS)
+            self._poller.start()
 
-    def _work(self, reading: PaperReading, seeds: int) -> None:
+    def _work(self, reading: PaperReading, seeds: int, stop: threading.Event) -> None:
         def progress(done, total, key):
             self._progress = (done, total, key)
 
@@ -360,12 +382,33 @@ class PaperCheckView(pn.viewable.Viewer):
             service = self.state.run_service
             service = service() if callable(service) else service
             if service is None:
-                self._outcome = check_paper(reading, seeds=seeds, progress=progress)
-            else:  # on the cluster: this thread only waits and forwards the progress
+                self._outcome = check_paper(reading, seeds=seeds, progress=progress,
+                                            should_stop=stop.is_set)
+            else:  # on the cluster: this thread only waits and forwards progress and Stop
                 self._outcome = service.call(check_paper, reading, seeds=seeds,
-                                             progress=progress)
+                                             progress=progress, should_stop=stop.is_set)
+        except (CheckStopped, CallCancelled) as error:
+            self._outcome = CheckStopped(str(error))
         except Exception as error:  # shown as a message, never as a traceback
             self._outcome = error
+
+    def stop_check(self) -> None:
+        """Stop the running check (thread-safe): it ends within one swarm iteration on its
+        worker; the report shown before it (if any) stays."""
+        if self._worker is not None:
+            self._stop.set()
+            self.stop_button.disabled = True
+            self.status.object = "Stopping the check..."
+
+    @property
+    def stopped_unwatched(self) -> bool:
+        """Whether the last check was stopped because its page went away (a closed or
+        reloaded tab; ``AbandonedSessionWatch``)."""
+        return self._watch.stopped_a_run
+
+    def _on_session_destroyed(self, _session_context) -> None:
+        self._stop.set()
+        self._poller.stop()
 
     def wait(self, timeout: float | None = None) -> None:
         """Block until the running check ends (for scripts and tests), then show it."""
@@ -374,23 +417,35 @@ class PaperCheckView(pn.viewable.Viewer):
         self.poll()
 
     def poll(self) -> None:
-        """Show the check's progress, and its result once it has finished."""
+        """Show the check's progress, and its result once it has finished; stop the check
+        of a page that went away."""
+        if self.running and self._watch.stop_if_abandoned(
+            SimpleNamespace(stop=self._stop.set), self._poller
+        ):
+            self.running = False  # a closed or reloaded tab
+            return
         done, total, key = self._progress
         self.progress.max, self.progress.value = total, done
-        if key:
+        if key and not self._stop.is_set():
             self.status.object = f"Checked {done} of {total} claims (last: `{key}`)"
         if self._worker is None or self._worker.is_alive():
             return
         self._finish()
 
     def _finish(self) -> None:
-        if self._poller is not None:
-            self._poller.stop()
-            self._poller = None
+        self._poller.stop()
         outcome, self._worker = self._outcome, None
         self.running = False
-        self.run_button.disabled = False
+        self.run_button.disabled, self.stop_button.disabled = False, True
         self.progress.visible = False
+        if isinstance(outcome, CheckStopped):
+            done, total, _key = self._progress
+            kept = self.state.paper_report is not None
+            self.status.object = (
+                f"Stopped after {done} of {total} claims"
+                + ("; the earlier check is kept." if kept else ".")
+            )
+            return
         if isinstance(outcome, Exception):
             self.status.object = f"The check failed: {type(outcome).__name__}: {outcome}"
             return
@@ -414,7 +469,7 @@ class PaperCheckView(pn.viewable.Viewer):
                 "notes</a>."
             ),
             pn.Row(self.settings, self.seeds_input, sizing_mode="stretch_width"),
-            pn.Row(self.run_button, self.progress),
+            pn.Row(self.run_button, self.stop_button, self.progress),
             self.status,
             self.table,
             self.table1_caption,

@@ -191,15 +191,29 @@ class ClaimResult:
         }
 
 
+class CheckStopped(Exception):
+    """The paper check was stopped (its ``should_stop()`` answered True) before its end."""
+
+
 @dataclass
 class Evaluation:
-    """Model results under one reading, computed once and shared by the claims."""
+    """Model results under one reading, computed once and shared by the claims.
+
+    ``should_stop()``, if given, is asked after every swarm iteration: True ends the check
+    with :class:`CheckStopped` (within one iteration of 70 designs, about a millisecond).
+    """
 
     reading: PaperReading
     seeds: int = 3
     optimiser_iterations: int = 2000
     optimiser_particles: int = 70
     extras: dict = field(default_factory=dict)
+    should_stop: Callable[[], bool] | None = None
+
+    def check_stop(self) -> None:
+        """Raise :class:`CheckStopped` if the check was asked to stop."""
+        if self.should_stop is not None and self.should_stop():
+            raise CheckStopped("the paper check was stopped")
 
     @cached_property
     def ga(self) -> QuarterCar:
@@ -237,14 +251,16 @@ class Evaluation:
         """
         if "best" not in self.extras:
             problem = self.reading.problem()
-            results = [
-                ParticleSwarm(
+            results = []
+            for seed in range(self.seeds):
+                run = ParticleSwarm(
                     n_particles=self.optimiser_particles,
                     n_iterations=self.optimiser_iterations,
                     seed=seed,
-                ).optimize(problem)
-                for seed in range(self.seeds)
-            ]
+                ).run(problem)
+                while run.advance():
+                    self.check_stop()
+                results.append(run.result())
             feasible = [r for r in results if r.feasible]
             self.extras["best"] = min(feasible, key=lambda r: r.fun) if feasible else None
         return self.extras["best"]
@@ -596,17 +612,21 @@ def check_paper(
     seeds: int = 3,
     claims: tuple[Claim, ...] = CLAIMS,
     progress: Callable[[int, int, str], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> PaperReport:
     """Re-compute every claim under ``reading`` (default: the reproducing reading).
 
     ``progress(done, total, key)`` is called after each claim. The optimisation claims run
-    ``seeds`` particle swarms of the paper's size (70 x 2000) per bump height.
+    ``seeds`` particle swarms of the paper's size (70 x 2000) per reading (two readings:
+    ``reading`` and the printed text; about 1 s per swarm). ``should_stop()`` is asked
+    before each claim and after every swarm iteration; True raises :class:`CheckStopped`.
     """
     reading = reading or PaperReading()
-    under_reading = Evaluation(reading, seeds=seeds)
-    literal = Evaluation(PaperReading.printed_text(), seeds=seeds)
+    under_reading = Evaluation(reading, seeds=seeds, should_stop=should_stop)
+    literal = Evaluation(PaperReading.printed_text(), seeds=seeds, should_stop=should_stop)
     results = []
     for done, claim in enumerate(claims, start=1):
+        under_reading.check_stop()
         results.append(judge(claim, under_reading, literal))
         if progress is not None:
             progress(done, len(claims), claim.key)

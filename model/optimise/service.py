@@ -49,6 +49,7 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = [
+    "CallCancelled",
     "DASK_SCHEDULER_ENV",
     "MAX_SHOWN_MEMBERS",
     "ProgressBatch",
@@ -271,11 +272,26 @@ def execute_run(optimizer, problem, channel: str, stop_name: str,
         sender.close()
 
 
-def _call_with_progress(function, channel: str, args: tuple, kwargs: dict):
-    """Worker side of :meth:`RunService.call`."""
-    from distributed import Queue
+CALL_STARTED = ("started",)
+"""What a call's worker puts into its progress queue first (it has begun)."""
+
+
+class CallCancelled(Exception):
+    """A :meth:`RunService.call` stopped while it still waited for a worker."""
+
+
+def _call_with_progress(function, channel: str, args: tuple, kwargs: dict,
+                        stop_name: str | None = None):
+    """Worker side of :meth:`RunService.call`: progress into the Dask ``Queue`` ``channel``;
+    with ``stop_name``, ``should_stop`` answers whether that Dask ``Event`` is set (asked of
+    the scheduler at most every ``STOP_POLL_PERIOD``)."""
+    from distributed import Event, Queue
 
     queue = Queue(channel)
+    queue.put(CALL_STARTED)
+    if stop_name is not None:
+        stop = Event(stop_name)
+        kwargs = {**kwargs, "should_stop": throttled(stop.is_set)}
     return function(*args, progress=lambda *values: queue.put(values), **kwargs)
 
 
@@ -480,27 +496,44 @@ class RunService:
         """The Dask priority of the next request: falling, so requests run in order."""
         return -next(self._sequence)
 
-    def call(self, function, *args, progress=None, **kwargs):
+    def call(self, function, *args, progress=None, should_stop=None, **kwargs):
         """``function(*args, progress=..., **kwargs)`` on a worker, waiting for its result on
         the calling thread; ``progress(*values)`` calls made on the worker are forwarded
-        (through a Dask Queue) to ``progress`` here. Used for the paper check."""
-        from distributed import Queue
+        (through a Dask Queue) to ``progress`` here. With ``should_stop`` (asked here every
+        ``PUBLISH_PERIOD``), ``function`` also gets a ``should_stop`` that turns True on the
+        worker once this one has (through a Dask Event); a call still waiting for a worker
+        is cancelled and raises :class:`CallCancelled`. Used for the paper check."""
+        from distributed import Event, Queue
 
-        channel = Queue(f"call-{uuid.uuid4().hex}", client=self.client)
+        key = uuid.uuid4().hex
+        channel = Queue(f"call-{key}", client=self.client)
+        stop = None if should_stop is None else Event(f"call-stop-{key}", client=self.client)
         future = self.client.submit(_call_with_progress, function, channel.name, args, kwargs,
+                                    None if stop is None else stop.name,
                                     pure=False, priority=self.next_priority())
+        started = stopping = False
         try:
             while True:
                 ended = future.done()
                 for values in channel.get(batch=True):
-                    if progress is not None:
+                    if values == CALL_STARTED:
+                        started = True
+                    elif progress is not None:
                         progress(*values)
                 if ended:
                     return future.result()
+                if stop is not None and not stopping and should_stop():
+                    stopping = True
+                    stop.set()  # a running call sees it within STOP_POLL_PERIOD
+                    if not started:
+                        future.cancel()
+                        raise CallCancelled(f"{function.__name__} was stopped before it began")
                 time.sleep(PUBLISH_PERIOD)
         finally:
             try:
                 channel.close()
+                if stop is not None and future.done() and not future.cancelled():
+                    stop.clear()  # its task has ended: the flag is not needed any more
             except Exception:
                 pass
 

@@ -154,6 +154,37 @@ def test_a_reloaded_tab_stops_its_old_run_and_gets_a_working_page(browser, serve
         context.close()
 
 
+def start_long_paper_check(page) -> None:
+    """The paper check with 10 swarm runs per reading (20 swarms of 70 x 2000: about 20 s
+    on a worker), started from its tab and seen past its first claims."""
+    open_tab(page, "Paper check")
+    runs = page.locator(".paper-seeds input")
+    runs.fill("10")
+    runs.press("Enter")
+    page.get_by_role("button", name="Run the paper check").click()
+    page.get_by_text(re.compile(r"Checked \d+ of \d+ claims")).wait_for(
+        timeout=UPDATE_TIMEOUT_MS)
+
+
+def test_the_paper_check_stops_on_stop_and_with_its_closed_tab(browser, server):
+    url, process = server
+    context, page = open_page(browser, url)
+    start_long_paper_check(page)
+    assert cpu_rate(process, 0.5) > 0.3  # a worker is checking
+    page.get_by_role("button", name="■ Stop check").click()
+    idle_after = seconds_until_idle(process)
+    assert idle_after - 0.25 <= 1.0, f"the check went on {idle_after:.2f} s after Stop"
+    page.get_by_text(re.compile(r"Stopped after \d+ of \d+ claims")).wait_for(
+        timeout=UPDATE_TIMEOUT_MS)
+    assert page.get_by_role("button", name="Run the paper check").is_enabled()
+    assert page.errors == []
+    start_long_paper_check(page)  # again, and the tab closed this time
+    assert cpu_rate(process, 0.5) > 0.3
+    context.close()
+    idle_after = seconds_until_idle(process)
+    assert idle_after - 0.25 <= 1.0, f"the check went on {idle_after:.2f} s after the close"
+
+
 def reference_max_dtl_kn(preset: str) -> float:
     """max |DTL| (kN) of a paper design over the default bump, from the model itself."""
     return QuarterCar.preset(preset).bump_response(Bump()).metrics().max_abs_dtl / 1e3

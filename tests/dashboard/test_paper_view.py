@@ -2,6 +2,7 @@
 
 import dataclasses
 import html
+import re
 
 import pytest
 
@@ -45,6 +46,24 @@ def test_switching_the_speed_reading_changes_the_table():
     view.wait()
     assert view.state.paper_report.by_key("bump_ptp_ba_reduction").tag == NOT_REPRODUCED
     assert "3.08 km/s" in view.table.object
+
+
+def test_stop_ends_the_check_and_keeps_the_earlier_report(checked_view):
+    earlier = checked_view.state.paper_report
+    view = PaperCheckView(state=checked_view.state)  # the session's report shown
+    table = view.table.object
+    view.seeds = 10  # 20 swarms: tens of seconds if it were not stopped
+    view._start()
+    assert view.running and not view.stop_button.disabled and view.run_button.disabled
+    view.stop_check()
+    assert view.stop_button.disabled and "Stopping" in view.status.object
+    view.wait(30)
+    assert not view.running and not view.run_button.disabled and view.stop_button.disabled
+    done = int(re.match(r"Stopped after (\d+) of (\d+) claims", view.status.object)[1])
+    assert done < len(CLAIMS)  # the swarm claims were not reached, or were cut short
+    assert "the earlier check is kept" in view.status.object
+    assert view.state.paper_report is earlier and view.table.object == table
+    assert not view.stopped_unwatched
 
 
 def test_table1_heatmaps_show_the_sessions_sweep_beside_the_paper():

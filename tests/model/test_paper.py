@@ -13,6 +13,7 @@ from model.paper import (
     NOT_REPRODUCED,
     REPRODUCED,
     UNDER_INTERPRETATION,
+    CheckStopped,
     Claim,
     Evaluation,
     PaperReading,
@@ -33,6 +34,28 @@ def test_every_claim_is_judged_once(report):
     assert [r.claim.key for r in report.results] == [c.key for c in CLAIMS]
     assert all(r.tag in (REPRODUCED, UNDER_INTERPRETATION, NOT_REPRODUCED, CONTRADICTED)
                for r in report.results)
+
+
+def test_a_stopped_check_ends_at_the_first_yes_inside_a_swarm():
+    asked, claims_done = [], []
+
+    def should_stop() -> bool:
+        asked.append(True)
+        return len(asked) >= 1500  # inside the first swarm (2000 iterations)
+
+    with pytest.raises(CheckStopped):
+        check_paper(seeds=1, should_stop=should_stop,
+                    progress=lambda done, total, key: claims_done.append(key))
+    assert len(asked) == 1500  # nothing more was computed after the first "stop"
+    assert len(claims_done) < len(CLAIMS)
+
+
+def test_a_check_never_stopped_gives_the_same_report(report):
+    asked = []
+    again = check_paper(seeds=1, should_stop=lambda: asked.append(True) or False)
+    assert again.results == report.results
+    # asked before every claim and after every iteration of both readings' swarms
+    assert len(asked) >= len(CLAIMS) + 2 * 2000
 
 
 def test_bump_reductions_reproduced_under_km_per_hour(report):

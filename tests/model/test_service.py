@@ -14,6 +14,7 @@ from model.optimise.pso import ParticleSwarm
 from model.optimise.service import (
     DENSE_ITERATIONS,
     MAX_SHOWN_MEMBERS,
+    CallCancelled,
     RunService,
     keep_iteration,
 )
@@ -59,6 +60,48 @@ def test_stop_ends_a_remote_run_within_half_a_second(service):
     result = run.result()
     assert result.stop_reason == "stopped"
     assert time.perf_counter() - asked < 0.5
+
+
+def count_until_stopped(progress, should_stop):
+    """A call that runs until its ``should_stop()`` says so (on the worker), reporting."""
+    asks = 0
+    while not should_stop():
+        asks += 1
+        if asks % 100 == 0:
+            progress(asks)
+        time.sleep(0.001)
+    return asks
+
+
+def test_stop_reaches_a_running_call_on_its_worker_within_half_a_second(service):
+    seen, stop_at = [], {}
+
+    def should_stop() -> bool:  # asked on the calling side; the worker sees the Event
+        if len(seen) >= 2 and "t" not in stop_at:
+            stop_at["t"] = time.perf_counter()
+        return "t" in stop_at
+
+    asks = service.call(count_until_stopped, progress=seen.append, should_stop=should_stop)
+    assert time.perf_counter() - stop_at["t"] < 0.5
+    assert seen[:2] == [100, 200] and asks >= 200  # it ran, on the worker, until told
+
+
+def test_a_call_stopped_while_waiting_for_a_worker_is_cancelled_unstarted(service):
+    long = service.submit(ParticleSwarm(n_particles=70, n_iterations=200_000, seed=1),
+                          SuspensionProblem())
+    consumer = threading.Thread(target=consume, args=(long,))
+    consumer.start()
+    deadline = time.monotonic() + 60
+    while not long.started and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert long.started  # the one worker is busy
+    progress = []
+    with pytest.raises(CallCancelled):
+        service.call(count_until_stopped, progress=progress.append, should_stop=lambda: True)
+    assert progress == []
+    long.stop()
+    consumer.join(60)
+    assert long.result().stop_reason == "stopped"
 
 
 def test_runs_start_first_come_first_served_and_a_waiting_run_is_cancelled(service):
