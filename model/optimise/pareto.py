@@ -50,7 +50,7 @@ import param
 from .front import ParetoFront, non_dominated
 from .pareto_result import HypervolumeReference, ParetoProgress, ParetoResult
 from .problem import as_design_batch, check_bounds
-from .result import STOP_REASONS, RunControl, generator_from_seed
+from .result import STOP_REASONS, RunControl, Seed, generator_from_seed
 
 __all__ = ["NSGA2", "ParetoOptimizer", "ParetoProgress", "ParetoResult", "ParetoRun",
            "HypervolumeReference"]
@@ -288,9 +288,9 @@ class ParetoOptimizer(RunControl, param.Parameterized):
 
     algorithm: ClassVar[str] = "pareto"
 
-    seed = param.Parameter(
+    seed = Seed(
         default=None,
-        doc="Random seed: an int >= 0, a numpy.random.Generator (used as is; its state is "
+        doc="Random seed: an int 0..2^128 - 1, a numpy.random.Generator (used as is; its state is "
         "recorded), or None (a fresh seed is drawn and recorded in the result's settings).",
     )
     n_generations = param.Integer(

@@ -25,6 +25,8 @@ from dashboard.optimisation import OptimisationView
 from dashboard.state import AppState
 from dashboard.table1 import Table1View
 from dashboard.time_view import TimeDomainView
+from model.optimise.ga import GeneticAlgorithm
+from model.optimise.pareto import NSGA2
 from model.optimise.pso import ParticleSwarm
 from model.optimise.sweep import Table1Sweep
 
@@ -202,11 +204,15 @@ def test_seed_empty_means_fresh_and_a_128_bit_seed_is_taken(optimisation_view):
     assert view.state.pso.seed == big and seed.value == str(big)
 
 
-def test_the_model_refuses_bad_seeds_too():
-    swarm = ParticleSwarm()
+@pytest.mark.parametrize("optimizer", [ParticleSwarm, GeneticAlgorithm, NSGA2],
+                         ids=lambda cls: cls.__name__)
+def test_the_model_refuses_bad_seeds_too(optimizer):
+    settings = optimizer()
     for bad in (-1, 1.5, 1e30, "abc", True, 2**128):
-        with pytest.raises(ValueError, match="0 to 2\\^128 - 1"):
-            swarm.seed = bad
+        with pytest.raises(ValueError, match=f"{optimizer.__name__}.seed' must be a whole "
+                           "number from 0 to 2\\^128 - 1"):
+            settings.seed = bad
+    settings.seed = 2**128 - 1  # the widest a fresh seed is
 
 
 def test_problem_bounds_and_frequencies_are_strict(optimisation_view, caplog_dashboard):
