@@ -9,6 +9,13 @@ What a link holds (query names, values in SI units as in the model, never displa
   ``flo``, ``fhi`` (the unsprung-frequency band, Hz);
 - optimiser ``alg`` (``pso`` | ``ga``), PSO ``pso_n pso_it pso_w pso_c1 pso_c2 pso_seed``,
   GA ``ga_n ga_gen ga_px ga_elites ga_seed`` (a seed is digits, or ``none`` for a fresh one);
+- Trade-off ``to_x to_y to_c`` (objective names; ``to_c`` empty: two objectives), NSGA-II
+  ``to_n to_gen to_seed``;
+- Table 1 ``t1_np t1_ni`` (particle and iteration counts, comma separated), ``t1_seeds``
+  (seeds per cell), ``t1_seed`` (base seed), ``t1_a`` (bump half height, m: 0.035 or
+  0.05, the tab's two choices), ``t1_bounds`` (``swapped`` | ``printed``);
+- Paper check ``pc_speed`` (``km/h`` | ``km/s``), ``pc_bounds``, ``pc_a`` (Table 1's
+  half height, m: 0.05 or 0.035), ``pc_runs`` (swarms per reading);
 - page ``tab`` (the tab title in lower case, spaces as ``-``: ``frequency-domain``),
   ``intro`` (``closed`` when the introduction is collapsed), ``theme`` (``dark`` or
   ``contrast``; absent: light) and ``type`` (``large``; absent: normal type), see
@@ -47,9 +54,10 @@ from model.road import RandomRoad
 
 from .carry import store_token_js, switch_url_js
 from .controls import check_road_band
-from .entries import parse_number
+from .entries import parse_count_list, parse_number
 from .messages import readable_error
 from .state import AppState
+from .table1 import HALF_HEIGHTS
 
 LINK_VERSION = "1"
 INTRO_CLOSED = "closed"
@@ -60,8 +68,10 @@ LARGE_TYPE = "large"
 class LinkField:
     """One value a link holds: query ``key`` <-> ``getattr(state.<owner>, name)``.
 
-    ``kind``: ``"float"``, ``"int"``, ``"choice"``, ``"seed"``; ``index`` picks one end of
-    a range parameter (0 lower, 1 upper). ``owner`` ``""`` is the ``AppState`` itself.
+    ``kind``: ``"float"``, ``"int"``, ``"choice"``, ``"seed"``, ``"counts"`` (a list of
+    whole numbers); ``index`` picks one end of a range parameter (0 lower, 1 upper);
+    ``among``: the only values the page offers for it (its radio buttons). ``owner`` ``""``
+    is the ``AppState`` itself.
     """
 
     key: str
@@ -69,6 +79,11 @@ class LinkField:
     name: str
     kind: str = "float"
     index: int | None = None
+    among: tuple | None = None
+
+
+TABLE1_HALF_HEIGHTS = tuple(HALF_HEIGHTS.values())
+"""The bump half heights (m) the Table 1 and Paper check tabs offer: printed, and Table 1's."""
 
 
 def _fields() -> tuple[LinkField, ...]:
@@ -96,6 +111,22 @@ def _fields() -> tuple[LinkField, ...]:
         LinkField("ga_px", "ga", "crossover_probability"),
         LinkField("ga_elites", "ga", "n_elites", "int"),
         LinkField("ga_seed", "ga", "seed", "seed"),
+        LinkField("to_x", "tradeoff", "x", "choice"),
+        LinkField("to_y", "tradeoff", "y", "choice"),
+        LinkField("to_c", "tradeoff", "colour", "choice"),
+        LinkField("to_n", "nsga", "population_size", "int"),
+        LinkField("to_gen", "nsga", "n_generations", "int"),
+        LinkField("to_seed", "nsga", "seed", "seed"),
+        LinkField("t1_np", "sweep", "particles", "counts"),
+        LinkField("t1_ni", "sweep", "iterations", "counts"),
+        LinkField("t1_seeds", "sweep", "n_seeds", "int"),
+        LinkField("t1_seed", "sweep", "seed", "int"),
+        LinkField("t1_a", "sweep", "half_height", among=TABLE1_HALF_HEIGHTS),
+        LinkField("t1_bounds", "sweep", "bounds", "choice"),
+        LinkField("pc_speed", "reading", "speed_unit", "choice"),
+        LinkField("pc_bounds", "reading", "bounds", "choice"),
+        LinkField("pc_a", "reading", "table1_half_height", among=TABLE1_HALF_HEIGHTS),
+        LinkField("pc_runs", "", "paper_seeds", "int"),
     ]
     return tuple(fields)
 
@@ -126,6 +157,8 @@ def format_value(value, kind: str) -> str | None:
         return str(int(value))
     if kind == "choice":
         return str(value)
+    if kind == "counts":
+        return ",".join(str(int(count)) for count in value)
     if kind == "int":
         return str(int(value))
     return repr(float(value))
@@ -135,6 +168,8 @@ def parse_value(text: str, kind: str):
     """The value of query ``text`` for a field of ``kind`` (ValueError saying why not)."""
     if kind == "choice":
         return text
+    if kind == "counts":
+        return parse_count_list(text)
     if kind == "seed":
         if text.strip().lower() in ("none", ""):
             return None
@@ -262,6 +297,9 @@ def apply_query(state: AppState, query: Mapping[str, str]) -> Restored:
         obj = _owner(state, spec.owner)
         try:
             value = parse_value(text, spec.kind)
+            if spec.among is not None and value not in spec.among:
+                raise ValueError("not one of " + ", ".join(
+                    format_value(choice, spec.kind) for choice in spec.among))
         except ValueError as error:
             result.refused.append(f"{spec.key}={text}: {error}; kept {_kept(obj, spec)}")
             continue
@@ -302,12 +340,14 @@ def _kept(obj: param.Parameterized, spec: LinkField) -> str:
 
 def reset_state(state: AppState) -> None:
     """Every setting a link holds, and all other settings of the same objects (design,
-    bump, road, problem, both optimisers, the algorithm), back to a fresh session's.
+    bump, road, problem, the optimisers, the tabs' settings, the algorithm), back to a
+    fresh session's.
 
     The objects are updated in place, so every widget bound to them stays bound.
     """
     fresh = AppState()
-    for owner in ("car", "bump", "road", "problem", "pso", "ga"):
+    for owner in ("car", "bump", "road", "problem", "pso", "ga", "tradeoff", "nsga", "sweep",
+                  "reading"):
         obj, new = getattr(state, owner), getattr(fresh, owner)
         change = {
             name: getattr(new, name) for name in obj.param
@@ -316,8 +356,9 @@ def reset_state(state: AppState) -> None:
         }
         if change:
             obj.param.update(**change)
-    if state.algorithm != fresh.algorithm:
-        state.algorithm = fresh.algorithm
+    for name in ("algorithm", "paper_seeds"):
+        if getattr(state, name) != getattr(fresh, name):
+            setattr(state, name, getattr(fresh, name))
 
 
 def _same(a, b) -> bool:

@@ -294,13 +294,11 @@ class PaperCheckView(pn.viewable.Viewer):
 
     state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
     reading = param.ClassSelector(class_=PaperReading, doc="How the paper is read.")
-    seeds = param.Integer(
-        default=1, bounds=(1, 10), doc="Swarms (70 particles x 2000 iterations) per reading."
-    )
     running = param.Boolean(default=False, doc="Whether a check is running.")
 
     def __init__(self, **params):
-        params.setdefault("reading", PaperReading())
+        params.setdefault("state", AppState())
+        params.setdefault("reading", params["state"].reading)  # the session's (in its link)
         super().__init__(**params)
         self._worker: threading.Thread | None = None
         self._progress = (0, 1, "")
@@ -332,7 +330,8 @@ class PaperCheckView(pn.viewable.Viewer):
                 self.reading.param.table1_half_height, name="", **CHOICE_STYLE,
                 options={"0.05 m": 0.05, "0.035 m (printed)": 0.035})),
         )
-        self._seeds_entry = ParamEntry(self, "seeds", label="Swarm runs per reading (1-10)",
+        self._seeds_entry = ParamEntry(self.state, "paper_seeds",
+                                       label="Swarm runs per reading (1-10)",
                                        width=180, sizing_mode="fixed",
                                        css_classes=["paper-seeds"])
         self.seeds_input = self._seeds_entry.widget
@@ -344,6 +343,10 @@ class PaperCheckView(pn.viewable.Viewer):
             self._show(self.state.paper_report)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(self._on_session_destroyed)
+
+    seeds = property(lambda self: self.state.paper_seeds,
+                     lambda self, seeds: setattr(self.state, "paper_seeds", seeds),
+                     doc="Swarms per reading: the session's ``paper_seeds`` (in its link).")
 
     def _show_table1(self) -> None:
         result = self.state.sweep_result

@@ -5,17 +5,43 @@ from __future__ import annotations
 import param
 
 from model.optimise.ga import GeneticAlgorithm
+from model.optimise.objectives import available_objectives, default_objectives
+from model.optimise.pareto import NSGA2
 from model.optimise.pareto_result import ParetoResult
 from model.optimise.problem import SuspensionProblem
 from model.optimise.pso import ParticleSwarm
 from model.optimise.result import OptimizationResult
 from model.optimise.sensitivity import SobolIndices
-from model.optimise.sweep import SweepResult
-from model.paper import PaperReport
+from model.optimise.sweep import SweepResult, Table1Sweep
+from model.paper import PaperReading, PaperReport
 from model.road import Bump, RandomRoad
 from model.vehicle import QuarterCar
 
 REFERENCE_PRESETS = {"Paper GA (Sun 2007)": "sun2007_ga", "Paper PSO": "paper_pso"}
+
+NO_OBJECTIVE = ""
+"""The Trade-off's colour objective when the front has two objectives only."""
+
+
+class TradeoffObjectives(param.Parameterized):
+    """Which objectives the Trade-off tab's front trades off: its x and y axes, and the
+    colour (a third objective, or :data:`NO_OBJECTIVE` for two)."""
+
+    x = param.Selector(objects=list(available_objectives()), default=default_objectives()[0],
+                       doc="First objective (x axis of the front).")
+    y = param.Selector(objects=list(available_objectives()), default=default_objectives()[1],
+                       doc="Second objective (y axis of the front).")
+    colour = param.Selector(objects=[NO_OBJECTIVE, *available_objectives()],
+                            default=default_objectives()[2],
+                            doc="Third objective (colour), or none.")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The chosen objectives, in order (two or three)."""
+        names = [self.x, self.y]
+        if self.colour != NO_OBJECTIVE:
+            names.append(self.colour)
+        return tuple(names)
 
 
 class AppState(param.Parameterized):
@@ -38,6 +64,18 @@ class AppState(param.Parameterized):
     )
     pso = param.ClassSelector(class_=ParticleSwarm, doc="Particle-swarm settings.")
     ga = param.ClassSelector(class_=GeneticAlgorithm, doc="Genetic-algorithm settings.")
+    tradeoff = param.ClassSelector(
+        class_=TradeoffObjectives, doc="The Trade-off tab's objectives."
+    )
+    nsga = param.ClassSelector(class_=NSGA2, doc="The Trade-off tab's NSGA-II settings.")
+    sweep = param.ClassSelector(class_=Table1Sweep, doc="The Table 1 tab's sweep settings.")
+    reading = param.ClassSelector(
+        class_=PaperReading, doc="How the Paper check tab reads the paper."
+    )
+    paper_seeds = param.Integer(
+        default=1, bounds=(1, 10),
+        doc="The Paper check's swarms (70 particles x 2000 iterations) per reading.",
+    )
     result = param.ClassSelector(
         class_=OptimizationResult, allow_None=True, doc="The last finished (or stopped) run."
     )
@@ -74,6 +112,10 @@ class AppState(param.Parameterized):
                                                   mb=car.mb, mw=car.mw)
         params.setdefault("pso", ParticleSwarm())
         params.setdefault("ga", GeneticAlgorithm())
+        params.setdefault("tradeoff", TradeoffObjectives())
+        params.setdefault("nsga", NSGA2(population_size=60, n_generations=60, seed=None))
+        params.setdefault("sweep", Table1Sweep())
+        params.setdefault("reading", PaperReading())
         run_service = params.pop("run_service", None)
         super().__init__(**params)
         if own_problem:

@@ -184,7 +184,7 @@ class Table1View(pn.viewable.Viewer):
 
     def __init__(self, **params):
         params.setdefault("state", AppState())
-        params.setdefault("sweep", Table1Sweep())
+        params.setdefault("sweep", params["state"].sweep)  # the session's (in its link)
         super().__init__(**params)
         self._task: BackgroundSweep | None = None
         self._runs: list = []

@@ -42,7 +42,7 @@ from dashboard.optimisation import (
 )
 from dashboard.plots import wrapping_row
 from dashboard.runner import BackgroundRun, clone_settings
-from dashboard.state import AppState
+from dashboard.state import NO_OBJECTIVE, AppState
 from dashboard.tradeoff_plots import (
     FrontFigure,
     HypervolumeFigure,
@@ -52,8 +52,7 @@ from dashboard.tradeoff_plots import (
     front_csv,
     objective_short,
 )
-from model.optimise.objectives import OBJECTIVE_INFO, available_objectives, default_objectives
-from model.optimise.pareto import NSGA2
+from model.optimise.objectives import OBJECTIVE_INFO, available_objectives
 from model.optimise.sensitivity import design_sensitivity, tornado
 from model.optimise.service import ProgressBatch
 
@@ -61,7 +60,6 @@ SOBOL_BASE = 1024
 """SALib's N for the Sobol indices: N (d + 2) = 5,120 model runs for k_t, k_s, c_s."""
 
 SOBOL_SEED = 0
-NO_OBJECTIVE = ""
 
 SETTING_WIDGETS = {
     "population_size": {"name": "Population size"},
@@ -134,15 +132,6 @@ class TradeoffView(pn.viewable.Viewer):
     """Multi-objective design: the front found live, a click inspects a design, Sobol bars."""
 
     state = param.ClassSelector(class_=AppState, doc="The session's shared state.")
-    objective_x = param.Selector(objects=list(available_objectives()),
-                                 default=default_objectives()[0],
-                                 doc="First objective (x axis of the front).")
-    objective_y = param.Selector(objects=list(available_objectives()),
-                                 default=default_objectives()[1],
-                                 doc="Second objective (y axis of the front).")
-    objective_colour = param.Selector(objects=[NO_OBJECTIVE, *available_objectives()],
-                                      default=default_objectives()[2],
-                                      doc="Third objective (colour), or none.")
     running = param.Boolean(default=False, doc="True while a run is in progress.")
     sensitivity_running = param.Boolean(default=False, doc="True while Sobol is computed.")
     message = param.String(default="", doc="Readable status or error of the last request.")
@@ -152,7 +141,7 @@ class TradeoffView(pn.viewable.Viewer):
     def __init__(self, **params):
         params.setdefault("state", AppState())
         super().__init__(**params)
-        self.optimizer = NSGA2(population_size=60, n_generations=60, seed=None)
+        self.optimizer = self.state.nsga  # the session's settings (held in its link)
         self._run: BackgroundRun | None = None
         self._front = None  # the ParetoFront drawn in the scatter
         self._run_objectives = self.objectives
@@ -185,19 +174,24 @@ class TradeoffView(pn.viewable.Viewer):
     # -- widgets --------------------------------------------------------------------------
     @property
     def objectives(self) -> tuple[str, ...]:
-        names = [self.objective_x, self.objective_y]
-        if self.objective_colour != NO_OBJECTIVE:
-            names.append(self.objective_colour)
-        return tuple(names)
+        return self.state.tradeoff.names
+
+    # The chosen objectives are the session's (``state.tradeoff``, held in its link).
+    objective_x = property(lambda self: self.state.tradeoff.x,
+                           lambda self, name: setattr(self.state.tradeoff, "x", name))
+    objective_y = property(lambda self: self.state.tradeoff.y,
+                           lambda self, name: setattr(self.state.tradeoff, "y", name))
+    objective_colour = property(lambda self: self.state.tradeoff.colour,
+                                lambda self, name: setattr(self.state.tradeoff, "colour", name))
 
     def _build_widgets(self) -> None:
         select = {"sizing_mode": "stretch_width"}
         self.objective_widgets = pn.Column(
-            pn.widgets.Select.from_param(self.param.objective_x, name="x axis",
+            pn.widgets.Select.from_param(self.state.tradeoff.param.x, name="x axis",
                                          options=objective_options(), **select),
-            pn.widgets.Select.from_param(self.param.objective_y, name="y axis",
+            pn.widgets.Select.from_param(self.state.tradeoff.param.y, name="y axis",
                                          options=objective_options(), **select),
-            pn.widgets.Select.from_param(self.param.objective_colour, name="colour",
+            pn.widgets.Select.from_param(self.state.tradeoff.param.colour, name="colour",
                                          options=objective_options(with_none=True), **select),
             sizing_mode="stretch_width",
         )

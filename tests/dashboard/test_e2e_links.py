@@ -8,16 +8,25 @@ restarted rebuilds the student's settings from its address.
    server is stopped and started again on the same port; the page reloads (Panel's
    reconnect, or our reload once the session is gone), the values come back from the URL,
    and a change made afterwards works (the plots follow it).
+3. The Table 1 and Paper check tabs' settings (typed counts, a reading switch) are in the
+   URL too: a fresh context on it shows them, each tab built from the link.
 """
 
 from __future__ import annotations
 
+import re
 import urllib.parse
 
 import pytest
 from playwright.sync_api import expect
 
-from tests.conftest import free_port, panel_serve_command, start_server, stop_server
+from tests.conftest import (
+    free_port,
+    open_tab,
+    panel_serve_command,
+    start_server,
+    stop_server,
+)
 
 pytestmark = pytest.mark.browser
 
@@ -112,6 +121,38 @@ def test_a_copied_link_reopens_the_same_values_and_tab(browser, dashboard_url):
         expect(page.get_by_role("button", name="Link copied ✓")).to_be_visible(
             timeout=UPDATE_TIMEOUT_MS)
         assert query_of(page.evaluate("() => navigator.clipboard.readText()")) == query_of(link)
+        assert page.errors == []
+    finally:
+        context.close()
+
+
+def test_the_table_1_and_paper_check_settings_travel_in_the_link(browser, dashboard_url):
+    context, page = open_page(browser, dashboard_url)
+    try:
+        open_tab(page, "Table 1")
+        type_into(page.locator(".table1-particles input"), "10, 20")
+        type_into(page.locator(".table1-n_seeds input"), "2")
+        open_tab(page, "Paper check")
+        page.get_by_role("button", name="km/s").click()
+        type_into(page.locator(".paper-seeds input"), "3")
+        wait_for_query(page, t1_np="10,20", t1_seeds="2", pc_speed="km/s", pc_runs="3",
+                       tab="paper-check")
+        link = address(page)
+    finally:
+        context.close()
+
+    context, page = open_page(browser, link, ready="() => window.Bokeh !== undefined")
+    try:  # a fresh tab on the link: the paper check's settings as left, then Table 1's
+        expect(page.locator(".paper-seeds input")).to_have_value(
+            "3", timeout=LOAD_TIMEOUT_MS)
+        expect(page.get_by_role("button", name="km/s")).to_have_class(
+            re.compile("bk-active"), timeout=UPDATE_TIMEOUT_MS)
+        open_tab(page, "Table 1")
+        expect(page.locator(".table1-particles input")).to_have_value(
+            "10, 20", timeout=UPDATE_TIMEOUT_MS)
+        expect(page.locator(".table1-n_seeds input")).to_have_value(
+            "2", timeout=UPDATE_TIMEOUT_MS)
+        page.get_by_text("Cost: 28 runs").wait_for(timeout=UPDATE_TIMEOUT_MS)  # 2 x 7 x 2
         assert page.errors == []
     finally:
         context.close()

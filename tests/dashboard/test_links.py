@@ -42,6 +42,14 @@ CHANGED = {
     ("pso", "c1"): 1.2, ("pso", "c2"): 1.8, ("pso", "seed"): 1234,
     ("ga", "population_size"): 50, ("ga", "n_generations"): 400,
     ("ga", "crossover_probability"): 0.8, ("ga", "n_elites"): 3, ("ga", "seed"): 99,
+    ("tradeoff", "x"): "rms_dtl_random", ("tradeoff", "y"): "rms_ba_random",
+    ("tradeoff", "colour"): "", ("nsga", "population_size"): 40,
+    ("nsga", "n_generations"): 30, ("nsga", "seed"): 5,
+    ("sweep", "particles"): [10, 20], ("sweep", "iterations"): [30, 70],
+    ("sweep", "n_seeds"): 2, ("sweep", "seed"): 7, ("sweep", "half_height"): 0.05,
+    ("sweep", "bounds"): "printed",
+    ("reading", "speed_unit"): "km/s", ("reading", "bounds"): "printed",
+    ("reading", "table1_half_height"): 0.035, ("", "paper_seeds"): 4,
 }
 
 
@@ -124,6 +132,41 @@ def test_a_version_1_link_restores_its_values():
     assert state.car.ks == 123807.0
 
 
+def test_the_tabs_settings_are_written_in_their_own_words_and_restored():
+    state = AppState()
+    state.sweep.particles = [10, 20, 30]
+    state.tradeoff.colour = ""  # two objectives
+    state.paper_seeds = 3
+    query = state_query(state)
+    assert query["t1_np"] == "10,20,30" and query["t1_ni"] == "30,70,100,300,700,1000,2000"
+    assert query["to_c"] == "" and query["to_x"] == "max_dtl_bump" and query["pc_runs"] == "3"
+    assert query["t1_a"] == "0.035" and query["pc_a"] == "0.05" and query["pc_speed"] == "km/h"
+    link = "?t1_np=[5;7]&t1_ni=40&to_c=&t1_a=0.05&pc_speed=km/s&pc_runs=2"
+    restored = AppState()
+    result = apply_query(restored, parse_query_string(link))
+    assert result.refused == []
+    assert restored.sweep.particles == [5, 7] and restored.sweep.iterations == [40]
+    assert restored.tradeoff.names == ("max_dtl_bump", "aw_random")
+    assert restored.sweep.half_height == 0.05 and restored.reading.speed_unit == "km/s"
+    assert restored.paper_seeds == 2
+
+
+@pytest.mark.parametrize(("key", "text", "reason"), [
+    ("t1_np", "10,10", "t1_np=10,10: a count is repeated; kept 30,70,100,300"),
+    ("t1_ni", "0", "t1_ni=0: every count must be at least 1 (got 0)"),
+    ("t1_a", "0.04", "t1_a=0.04: not one of 0.035, 0.05; kept 0.035"),
+    ("pc_a", "1e30", "pc_a=1e30: not one of 0.035, 0.05; kept 0.05"),
+    ("pc_runs", "11", "pc_runs=11: must be at most 10"),
+    ("to_y", "comfort", "to_y=comfort: does not accept 'comfort'"),
+    ("to_seed", "-1", "to_seed=-1"),
+])
+def test_a_tab_setting_the_page_does_not_offer_is_refused_by_name(key, text, reason):
+    state = AppState()
+    result = apply_query(state, {key: text})
+    assert len(result.refused) == 1 and result.refused[0].startswith(reason)
+    assert state_query(state) == {}  # nothing changed
+
+
 def test_a_hand_written_link_without_a_version_is_read_as_version_1():
     state = AppState()
     result = apply_query(state, parse_query_string("?cs=30000"))
@@ -177,11 +220,12 @@ def test_an_unknown_version_is_read_as_version_1_with_a_message():
 def test_reset_returns_every_setting_to_the_defaults():
     state = changed_state()
     state.pso.inertia = "linear"  # not in a link, still reset
-    car = state.car
+    state.sweep.workers = 1
+    car, sweep = state.car, state.sweep
     reset_state(state)
     assert state_query(state) == {}
-    assert state.pso.inertia == "constant"
-    assert state.car is car  # updated in place: bound widgets stay bound
+    assert state.pso.inertia == "constant" and state.sweep.workers == AppState().sweep.workers
+    assert state.car is car and state.sweep is sweep  # in place: bound widgets stay bound
 
 
 def test_the_page_restores_and_rewrites_its_url():
