@@ -556,6 +556,12 @@ class OptimisationView(pn.viewable.Viewer):
                 "success",
             )
 
+    @property
+    def waiting_in_line(self) -> bool:
+        """Whether the last run was waiting for a free worker when its page last looked
+        (so a run stopped unstarted, for a closed page, is named as waiting)."""
+        return self._shown_position > 0
+
     def _show_position(self, run: BackgroundRun) -> None:
         position = run.position
         if position == self._shown_position:

@@ -236,9 +236,11 @@ class DashboardApp(pn.viewable.Viewer):
     def _running(self) -> list[str]:
         """What this page is computing now, or stopped when its page went away (the
         optimisation run stops about a second after the page's connection closes, before a
-        reloaded page is built)."""
+        reloaded page is built): "the optimisation run was going" (or "was waiting in line")."""
         views = getattr(self, "_views", {})
-        return [RUNNING_LABELS[title] for title, view in views.items()
+        return [f"{RUNNING_LABELS[title]} was "
+                + ("waiting in line" if getattr(view, "waiting_in_line", False) else "going")
+                for title, view in views.items()
                 if title in RUNNING_LABELS and (getattr(view, "running", False)
                                                 or getattr(view, "stopped_unwatched", False))]
 
@@ -250,7 +252,7 @@ class DashboardApp(pn.viewable.Viewer):
         if self.carried.running:
             going = " and ".join(self.carried.running)
             self.state.message = message = (
-                f"The page reloaded while {going} was going, which stopped it: press Run to "
+                f"The page reloaded while {going}, which stopped it: press Run to "
                 "start it again.")
 
             def clear(_event) -> None:  # a new result: the notice is old news

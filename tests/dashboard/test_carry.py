@@ -141,3 +141,19 @@ def test_a_kept_run_is_described_on_its_own_problem(run_result):
     assert rebuilt.describe() == run_result.settings["problem"]
     card = result_markdown(run_result, rebuilt)
     assert f"{run_result.fun / 1e3:.2f} kN" in card and "m/s²" not in card.split("Unsprung")[0]
+
+
+def test_the_old_page_says_whether_its_run_was_going_or_waiting_in_line():
+    from types import SimpleNamespace
+
+    from dashboard.page import DashboardApp
+
+    app = DashboardApp()
+    view = app.optimisation_view
+    assert app._running() == []
+    view.running = True
+    view._show_position(SimpleNamespace(position=2))  # a full cluster: 2nd in line
+    assert "2nd in line" in view.status_text.object
+    assert app._running() == ["the optimisation run was waiting in line"]
+    view._show_position(SimpleNamespace(position=0))  # a worker took it
+    assert app._running() == ["the optimisation run was going"]
