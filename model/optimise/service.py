@@ -280,6 +280,17 @@ class CallCancelled(Exception):
     """A :meth:`RunService.call` stopped while it still waited for a worker."""
 
 
+def _asked_to_stop(should_stop, period: float = PUBLISH_PERIOD, step: float = 0.01) -> bool:
+    """Whether ``should_stop()`` turns True within ``period`` s (asked every ``step`` s): a
+    call's caller waits between two looks at its progress queue and notices Stop at once."""
+    deadline = time.monotonic() + period
+    while not should_stop():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(step)
+    return True
+
+
 def _call_with_progress(function, channel: str, args: tuple, kwargs: dict,
                         stop_name: str | None = None):
     """Worker side of :meth:`RunService.call`: progress into the Dask ``Queue`` ``channel``;
@@ -522,13 +533,14 @@ class RunService:
                         progress(*values)
                 if ended:
                     return future.result()
-                if stop is not None and not stopping and should_stop():
+                if stop is not None and not stopping and _asked_to_stop(should_stop):
                     stopping = True
                     stop.set()  # a running call sees it within STOP_POLL_PERIOD
                     if not started:
                         future.cancel()
                         raise CallCancelled(f"{function.__name__} was stopped before it began")
-                time.sleep(PUBLISH_PERIOD)
+                elif stopping or stop is None:
+                    time.sleep(PUBLISH_PERIOD)
         finally:
             try:
                 channel.close()

@@ -110,6 +110,14 @@ def start_long_run(page) -> None:
         timeout=UPDATE_TIMEOUT_MS)
 
 
+def assert_busy(process: psutil.Process, limit: float = 15.0) -> None:
+    """The workers keep more than 0.3 cores busy over some 0.5 s within ``limit`` seconds
+    (a run is going: on a loaded machine a single window may fall short)."""
+    deadline = time.monotonic() + limit
+    while cpu_rate(process, 0.5) <= 0.3:
+        assert time.monotonic() < deadline, "no worker got busy with the run"
+
+
 def seconds_until_idle(process: psutil.Process, limit: float = 20.0) -> float:
     """Seconds from now until the workers are idle (< 0.15 cores over 0.25 s)."""
     started = time.monotonic()
@@ -123,7 +131,7 @@ def test_a_closed_tab_stops_its_run_within_a_second(browser, server):
     url, process = server
     context, page = open_page(browser, url)
     start_long_run(page)
-    assert cpu_rate(process, 0.5) > 0.3  # a worker is busy with the run
+    assert_busy(process)  # a worker is busy with the run
     context.close()
     idle_after = seconds_until_idle(process)
     # the 0.25 s measuring window ends after the run did: subtract it
@@ -170,7 +178,7 @@ def test_the_paper_check_stops_on_stop_and_with_its_closed_tab(browser, server):
     url, process = server
     context, page = open_page(browser, url)
     start_long_paper_check(page)
-    assert cpu_rate(process, 0.5) > 0.3  # a worker is checking
+    assert_busy(process)  # a worker is checking
     page.get_by_role("button", name="■ Stop check").click()
     idle_after = seconds_until_idle(process)
     assert idle_after - 0.25 <= 1.0, f"the check went on {idle_after:.2f} s after Stop"
@@ -179,7 +187,7 @@ def test_the_paper_check_stops_on_stop_and_with_its_closed_tab(browser, server):
     assert page.get_by_role("button", name="Run the paper check").is_enabled()
     assert page.errors == []
     start_long_paper_check(page)  # again, and the tab closed this time
-    assert cpu_rate(process, 0.5) > 0.3
+    assert_busy(process)
     context.close()
     idle_after = seconds_until_idle(process)
     assert idle_after - 0.25 <= 1.0, f"the check went on {idle_after:.2f} s after the close"
