@@ -49,7 +49,7 @@ from dashboard.optimisation_plots import (
     SwarmFigure,
 )
 from dashboard.runner import RunUpdate
-from model.optimise.result import SNAPSHOT_BUDGET
+from model.optimise.run import SNAPSHOT_BUDGET
 
 REPLAY_MEMBER_BUDGET = 100_000
 """Most members sent to the page for a replay (17 B each in the browser, so about 1.7 MB).

@@ -24,8 +24,9 @@ import numpy as np
 import param
 from scipy.optimize import NonlinearConstraint, differential_evolution
 
+from .optimizer import Optimizer
 from .problem import Evaluation
-from .result import Optimizer, RunRecorder
+from .run import RunRecorder
 
 __all__ = ["DifferentialEvolution", "latin_hypercube"]
 

@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 import param
 
+from .optimizer import MAX_ITERATIONS, MAX_POPULATION, Optimizer
 from .problem import Evaluation
-from .result import MAX_ITERATIONS, MAX_POPULATION, Optimizer, RunRecorder, ranking_keys
+from .run import RunRecorder, ranking_keys
 
 __all__ = [
     "GeneticAlgorithm",

@@ -8,7 +8,7 @@ tells pymoo the objective vectors ``F`` and the constraint ``G = violation`` (py
 constraint domination: a feasible design beats an infeasible one, of two infeasible ones the
 smaller violation wins - the single-objective optimisers' feasibility rules).
 
-Like :class:`~model.optimise.result.Optimizer`: ``run(problem)`` is an iterator yielding one
+Like :class:`~model.optimise.optimizer.Optimizer`: ``run(problem)`` is an iterator yielding one
 :class:`ParetoProgress` per generation, ``optimize(problem, callback)`` runs to the end
 (``callback(progress)`` returning True stops), ``stop()`` is thread-safe, ``seed`` is an int
 >= 0, a ``numpy.random.Generator`` or None (recorded). Generation 0 is the initial random
@@ -48,9 +48,10 @@ import numpy as np
 import param
 
 from .front import ParetoFront, non_dominated
+from .optimizer import RunControl, Seed
 from .pareto_result import HypervolumeReference, ParetoProgress, ParetoResult
 from .problem import as_design_batch, check_bounds
-from .result import STOP_REASONS, RunControl, Seed, generator_from_seed
+from .run import STOP_REASONS, generator_from_seed
 
 __all__ = ["NSGA2", "ParetoOptimizer", "ParetoProgress", "ParetoResult", "ParetoRun",
            "HypervolumeReference"]

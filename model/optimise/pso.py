@@ -29,15 +29,8 @@ from typing import Any
 import numpy as np
 import param
 
-from .result import (
-    MAX_ITERATIONS,
-    MAX_POPULATION,
-    Optimizer,
-    RunRecorder,
-    best_index,
-    is_better,
-    ranking_keys,
-)
+from .optimizer import MAX_ITERATIONS, MAX_POPULATION, Optimizer
+from .run import RunRecorder, best_index, is_better, ranking_keys
 
 __all__ = ["ParticleSwarm", "apply_boundary", "inertia_weight", "velocity_position_update"]
 

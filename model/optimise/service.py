@@ -22,7 +22,7 @@ on the caller's side and gives the task's ``OptimizationResult`` at the end.
 
 Stop: :meth:`RemoteRun.stop` sets a Dask ``Event``; a watcher thread in the task looks at it
 every 50 ms and stops the run, which ends within one evaluation chunk (milliseconds, see
-``model.optimise.result.EVALUATION_CHUNK``). A run not yet started is cancelled.
+``model.optimise.run.EVALUATION_CHUNK``). A run not yet started is cancelled.
 
 Fairness: tasks carry a falling priority, so runs start in the order they were submitted
 (first come, first served) as workers free up; :meth:`RunService.position` says where a

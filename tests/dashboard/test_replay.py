@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-import model.optimise.result as result_module
+import model.optimise.run as run_module
 from dashboard.export import build_snapshot
 from dashboard.optimisation import OptimisationView
 from dashboard.optimisation_plots import ConvergenceFigure, SwarmFigure
@@ -31,7 +31,8 @@ from model.optimise.de import DifferentialEvolution
 from model.optimise.ga import GeneticAlgorithm
 from model.optimise.problem import SuspensionProblem
 from model.optimise.pso import ParticleSwarm
-from model.optimise.result import SNAPSHOT_BUDGET, OptimizationResult
+from model.optimise.result import OptimizationResult
+from model.optimise.run import SNAPSHOT_BUDGET
 
 PROBLEM = SuspensionProblem()
 OBJECTIVE = PROBLEM.objective  # max |DTL| over the bump: N, shown in kN
@@ -136,8 +137,8 @@ def test_page_thinning_keeps_every_kth_snapshot_and_the_last():
 
 def test_run_thinning_is_stated_in_the_caption(monkeypatch):
     # A run that outgrows the snapshot budget drops every other snapshot and doubles its
-    # stride (model.optimise.result): 10 members per snapshot, budget 100 members.
-    monkeypatch.setattr(result_module, "SNAPSHOT_BUDGET", 100)
+    # stride (model.optimise.run): 10 members per snapshot, budget 100 members.
+    monkeypatch.setattr(run_module, "SNAPSHOT_BUDGET", 100)
     result = ParticleSwarm(n_particles=10, n_iterations=40, seed=1,
                            history_stride=2,
         early_snapshots=0).optimize(PROBLEM)

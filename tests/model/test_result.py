@@ -10,14 +10,8 @@ import pytest
 
 from model.optimise.problem import Evaluation, FunctionProblem
 from model.optimise.pso import ParticleSwarm
-from model.optimise.result import (
-    OptimizationResult,
-    Progress,
-    RunRecorder,
-    best_index,
-    generator_from_seed,
-    ranking_keys,
-)
+from model.optimise.result import OptimizationResult, Progress
+from model.optimise.run import RunRecorder, best_index, generator_from_seed, ranking_keys
 
 
 def sphere(X):

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from model.optimise.ga import GeneticAlgorithm
+from model.optimise.optimizer import MAX_POPULATION
 from model.optimise.problem import FunctionProblem, SuspensionProblem
 from model.optimise.pso import ParticleSwarm
-from model.optimise.result import MAX_POPULATION, SNAPSHOT_BUDGET
+from model.optimise.run import SNAPSHOT_BUDGET
 
 
 def slow_sphere(X):
@@ -96,7 +97,8 @@ def test_elites_beyond_half_the_population_are_refused():
 
 
 def test_every_allowed_setting_fits_the_memory_limit_and_the_estimate_bounds_a_run():
-    from model.optimise.result import MAX_ITERATIONS, MAX_RUN_MEMORY
+    from model.optimise.optimizer import MAX_ITERATIONS
+    from model.optimise.run import MAX_RUN_MEMORY
 
     problem = SuspensionProblem()
     widest = ParticleSwarm(n_particles=MAX_POPULATION, n_iterations=MAX_ITERATIONS)
