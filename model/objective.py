@@ -64,6 +64,16 @@ Method (no ODE integration, no time-stepping error):
   waits for a descheduled thread, and GNU OpenMP is not fork-safe.) Every kernel is compiled
   with ``cache=True`` (the cache lands in ``model/__pycache__``) and ``nogil=True``. Each row is
   computed the same way on either path, so a row's result does not depend on its batch.
+
+Why one file of ~1,200 lines, against the layout's 100-400 per module: numba's on-disk cache
+is invalidated only by a change to the cached function's own source file, not to the files
+of the kernels it calls ("Cache invalidation fails to recognize changes in symbols defined
+in a different file", numba's *Notes on Caching*; numba/numba#8396 is still open). Split into
+a package of poles, modal and state-space modules (tried, bit-identical results), an edit to
+``modal.py`` left the batch kernel serving the old compiled code until ``batch.py`` itself
+changed. Kept as one compilation unit,
+every edit recompiles everything that depends on it; the sections below (poles, modal path,
+state-space path, per design and batch, public API) are its modules in all but file.
 """
 
 from __future__ import annotations
