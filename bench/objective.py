@@ -119,6 +119,10 @@ def report(label: str, wall: float, cpu: float, n: int) -> None:
           f"({n / cpu:,.1f} per CPU-second)")
 
 
+REFERENCE_CHUNK = 5000
+"""Designs per Simpson evaluation in the error comparison (about 160 MB per temporary)."""
+
+
 def simpson_rms_dtl(designs: np.ndarray, road: RandomRoad, n_freq: int = 2000) -> np.ndarray:
     """The former random-road objective: RMS DTL (N) by Simpson's rule in ln f on n_freq
     log-spaced frequencies (a copy of the old ``RandomRoadGrid``, for reference only)."""
@@ -163,7 +167,11 @@ def random_road_section(designs: np.ndarray) -> None:
         batch = designs[: min(n, 14000)]
         wall, cpu = best_time(lambda func=func, batch=batch: func(batch))
         report(f"  {label}, one batch of {batch.shape[0]}", wall, cpu, batch.shape[0])
-    exact, previous = evaluate(designs).objective, former(designs).objective
+    # in chunks: the Simpson grid of all designs at once is 2000 complex frequencies per
+    # design (4.5 GB per temporary at 140,000 designs; the whole took over 21 GB)
+    chunks = [designs[i : i + REFERENCE_CHUNK] for i in range(0, n, REFERENCE_CHUNK)]
+    exact = np.concatenate([evaluate(chunk).objective for chunk in chunks])
+    previous = np.concatenate([former(chunk).objective for chunk in chunks])
     error = np.abs(previous / exact - 1.0)
     print(f"  swarm-call rate, exact / former: {rates['exact'] / rates['former']:.2f}x")
     print(f"  former Simpson RMS DTL vs exact: median {np.median(error):.1e}, "
