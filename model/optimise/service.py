@@ -276,8 +276,15 @@ CALL_STARTED = ("started",)
 """What a call's worker puts into its progress queue first (it has begun)."""
 
 
+CALL_STOPPED = "stopped by its caller"
+"""What a call's task returns when its function raised after its stop Event was set (the
+function's way of ending early): the task ends without an error, so a worker logs no
+"Compute Failed" traceback for an ordinary Stop."""
+
+
 class CallCancelled(Exception):
-    """A :meth:`RunService.call` stopped while it still waited for a worker."""
+    """A :meth:`RunService.call` stopped by its ``should_stop``: cancelled while it waited for
+    a worker, or ended early by its function on the worker."""
 
 
 def _asked_to_stop(should_stop, period: float = PUBLISH_PERIOD, step: float = 0.01) -> bool:
@@ -300,10 +307,16 @@ def _call_with_progress(function, channel: str, args: tuple, kwargs: dict,
 
     queue = Queue(channel)
     queue.put(CALL_STARTED)
-    if stop_name is not None:
-        stop = Event(stop_name)
-        kwargs = {**kwargs, "should_stop": throttled(stop.is_set)}
-    return function(*args, progress=lambda *values: queue.put(values), **kwargs)
+    if stop_name is None:
+        return function(*args, progress=lambda *values: queue.put(values), **kwargs)
+    stop = Event(stop_name)
+    kwargs = {**kwargs, "should_stop": throttled(stop.is_set)}
+    try:
+        return function(*args, progress=lambda *values: queue.put(values), **kwargs)
+    except Exception:
+        if stop.is_set():
+            return CALL_STOPPED
+        raise
 
 
 def throttled(check, period: float = STOP_POLL_PERIOD):
@@ -512,8 +525,10 @@ class RunService:
         the calling thread; ``progress(*values)`` calls made on the worker are forwarded
         (through a Dask Queue) to ``progress`` here. With ``should_stop`` (asked here every
         ``PUBLISH_PERIOD``), ``function`` also gets a ``should_stop`` that turns True on the
-        worker once this one has (through a Dask Event); a call still waiting for a worker
-        is cancelled and raises :class:`CallCancelled`. Used for the paper check."""
+        worker once this one has (through a Dask Event); the call then raises
+        :class:`CallCancelled`, at once if it still waited for a worker, else when the
+        function, asked to stop, ends by raising (one that finishes anyway returns its
+        result). Used for the paper check."""
         from distributed import Event, Queue
 
         key = uuid.uuid4().hex
@@ -532,7 +547,10 @@ class RunService:
                     elif progress is not None:
                         progress(*values)
                 if ended:
-                    return future.result()
+                    result = future.result()
+                    if stopping and isinstance(result, str) and result == CALL_STOPPED:
+                        raise CallCancelled(f"{function.__name__} was stopped")
+                    return result
                 if stop is not None and not stopping and _asked_to_stop(should_stop):
                     stopping = True
                     stop.set()  # a running call sees it within STOP_POLL_PERIOD

@@ -86,6 +86,26 @@ def test_stop_reaches_a_running_call_on_its_worker_within_half_a_second(service)
     assert seen[:2] == [100, 200] and asks >= 200  # it ran, on the worker, until told
 
 
+def raise_when_stopped(progress, should_stop):
+    """A call that ends early the way the paper check does: by raising once told to stop."""
+    while not should_stop():
+        time.sleep(0.001)
+    raise RuntimeError("told to stop")
+
+
+def fail(progress, should_stop):
+    raise RuntimeError("a real fault")
+
+
+def test_a_call_that_ends_by_raising_when_stopped_says_it_was_stopped(service):
+    started = time.perf_counter()
+    with pytest.raises(CallCancelled, match="raise_when_stopped was stopped"):
+        service.call(raise_when_stopped, should_stop=lambda: time.perf_counter() - started > 1)
+    # an error that is not the stop's still reaches the caller as itself
+    with pytest.raises(RuntimeError, match="a real fault"):
+        service.call(fail, should_stop=lambda: False)
+
+
 def test_a_call_stopped_while_waiting_for_a_worker_is_cancelled_unstarted(service):
     long = service.submit(ParticleSwarm(n_particles=70, n_iterations=200_000, seed=1),
                           SuspensionProblem())
