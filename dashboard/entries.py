@@ -110,7 +110,12 @@ def list_text(values) -> str:
 def parameter_range(parameter: param.Parameter, scale: float = 1.0) -> str:
     """The parameter's valid values in words (display units)."""
     if isinstance(parameter, param.List):
-        return "whole numbers of at least 1, comma separated, no repeats"
+        maximum, length = getattr(parameter, "maximum", None), getattr(parameter, "max_length",
+                                                                        None)
+        if maximum is None or length is None:
+            return "whole numbers of at least 1, comma separated, no repeats"
+        return (f"1 to {length} whole numbers from 1 to {maximum:,}, comma separated, "
+                "no repeats")
     bounds = getattr(parameter, "bounds", None)
     inclusive = getattr(parameter, "inclusive_bounds", (True, True))
     text = range_text(bounds, inclusive, scale)

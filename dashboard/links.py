@@ -301,7 +301,8 @@ def apply_query(state: AppState, query: Mapping[str, str]) -> Restored:
                 raise ValueError("not one of " + ", ".join(
                     format_value(choice, spec.kind) for choice in spec.among))
         except ValueError as error:
-            result.refused.append(f"{spec.key}={text}: {error}; kept {_kept(obj, spec)}")
+            result.refused.append(f"{spec.key}={_clipped(text)}: {_clause(error)}; kept "
+                                  f"{_kept(obj, spec)}")
             continue
         change = changes.setdefault(spec.owner, {})
         if spec.index is not None:
@@ -321,14 +322,24 @@ def apply_query(state: AppState, query: Mapping[str, str]) -> Restored:
             if reason is None:
                 result.restored += names
             else:
-                shown = ", ".join(f"{key}={query[key]}" for key in names)
+                shown = ", ".join(f"{key}={_clipped(query[key])}" for key in names)
                 spec = next(s for s in FIELDS if s.key == names[0])
-                result.refused.append(f"{shown}: {reason}; kept {_kept(obj, spec)}")
+                result.refused.append(f"{shown}: {_clause(reason)}; kept {_kept(obj, spec)}")
     result.tab = query.get("tab") or None
     result.intro = query.get("intro") or None
     result.theme = query.get("theme") or None
     result.type = query.get("type") or None
     return result
+
+
+def _clipped(text: str, limit: int = 40) -> str:
+    """A link's value as a message quotes it: at most ``limit`` characters."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text):,} characters)"
+
+
+def _clause(reason) -> str:
+    """A refusal's reason as a clause of the message (no full stop before "; kept")."""
+    return str(reason).rstrip(". ")
 
 
 def _kept(obj: param.Parameterized, spec: LinkField) -> str:

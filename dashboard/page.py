@@ -255,12 +255,21 @@ class DashboardApp(pn.viewable.Viewer):
                 f"The page reloaded while {going}, which stopped it: press Run to "
                 "start it again.")
 
-            def clear(_event) -> None:  # a new result: the notice is old news
+            def clear(_event) -> None:  # a new run or result: the notice is old news
                 if self.state.message == message:
                     self.state.message = ""
 
             self.state.param.watch(clear, ["result", "sweep_result", "pareto_result",
                                            "paper_report"])
+            self._notice_clear = clear
+            for view in getattr(self, "_views", {}).values():
+                self._clear_notice_when_started(view)
+
+    def _clear_notice_when_started(self, view) -> None:
+        """Clear the reload's "which stopped it" notice when ``view`` starts its work again."""
+        clear = getattr(self, "_notice_clear", None)
+        if clear is not None and "running" in view.param:
+            view.param.watch(lambda event: clear(event) if event.new else None, "running")
 
     # -- the link ----------------------------------------------------------------------
     def _page_values(self) -> tuple[str | None, bool, str | None, bool]:
@@ -308,6 +317,7 @@ class DashboardApp(pn.viewable.Viewer):
             if _recomputes_when_shown(view):
                 view.active = title == self.tabs._names[self.tabs.active]
             self._views[title] = view
+            self._clear_notice_when_started(view)
         return self._views[title]
 
     def _view_of(self, title: str):

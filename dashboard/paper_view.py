@@ -44,6 +44,7 @@ from model.assess.card import DesignCard, assess
 from model.optimise.service import CallCancelled
 from model.optimise.sweep import PAPER_ITERATIONS, PAPER_PARTICLES, SweepResult, Table1Sweep
 from model.paper import (
+    CLAIMS,
     CONTRADICTED,
     NOT_REPRODUCED,
     REPRODUCED,
@@ -301,7 +302,7 @@ class PaperCheckView(pn.viewable.Viewer):
         params.setdefault("reading", params["state"].reading)  # the session's (in its link)
         super().__init__(**params)
         self._worker: threading.Thread | None = None
-        self._progress = (0, 1, "")
+        self._progress = (0, len(CLAIMS), "")
         self._outcome: PaperReport | Exception | None = None
         self._stop = threading.Event()
         self._poller = PagePoller(self.poll, period_ms=POLL_PERIOD_MS)
@@ -366,7 +367,7 @@ class PaperCheckView(pn.viewable.Viewer):
         self.progress.visible, self.progress.value = True, 0
         self.status.object = "Checking the claims..."
         self._outcome = None
-        self._progress = (0, 1, "")
+        self._progress = (0, len(CLAIMS), "")
         self._stop = threading.Event()
         self._watch.reset()
         self._worker = threading.Thread(

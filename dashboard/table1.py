@@ -47,8 +47,7 @@ Both maps share one colour scale.
 
 def sweep_evaluations(sweep: Table1Sweep) -> tuple[int, int]:
     """(total, largest single run) objective evaluations of ``sweep``: N_p (N_i + 1) per run."""
-    costs = [task["n_particles"] * (task["n_iterations"] + 1) for task in sweep.tasks()]
-    return sum(costs), max(costs)
+    return sweep.evaluations()
 
 
 def partial_result(sweep: Table1Sweep, runs) -> SweepResult:
@@ -289,7 +288,7 @@ class Table1View(pn.viewable.Viewer):
             self.cost_text.object = f"Invalid grid: {error}"
             return
         self.cost_text.object = (
-            f"Cost: {len(self.sweep.tasks()):,} runs, {total:,} evaluations "
+            f"Cost: {self.sweep.n_runs():,} runs, {total:,} evaluations "
             f"(cap {self.max_sweep_evaluations:,}; largest run {largest:,})"
         )
         if not self.running:

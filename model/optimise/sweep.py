@@ -30,6 +30,7 @@ import numpy as np
 import param
 
 from ..road import Bump
+from .optimizer import MAX_ITERATIONS, MAX_POPULATION
 from .problem import BOUNDS_PRESETS, SuspensionProblem
 from .pso import ParticleSwarm
 
@@ -305,23 +306,51 @@ class SweepResult:
         }
 
 
+MAX_GRID_COUNTS = 20
+"""Most particle (or iteration) counts of a sweep: its heatmap's rows (columns). The paper's
+grid is 4 x 7; 20 x 20 cells still read on a page."""
+
+MAX_SEEDS_PER_CELL = 100
+"""Most seeds (runs) per cell: a 20 x 20 grid of them is 40,000 runs, whose task list and
+statistics the web process builds at every settings change (an unbounded count was taken,
+and 10^9 seeds hung the server building 28 x 10^9 tasks)."""
+
+
 class CountList(param.List):
-    """A non-empty list of whole counts >= 1 (particles, iterations): refused when set, with
-    a ValueError naming the parameter, the value and the range (repeats are the sweep's to
-    refuse, see :meth:`Table1Sweep.tasks`)."""
+    """A non-empty list of at most ``max_length`` whole counts from 1 to ``maximum``
+    (particles, iterations): refused when set, with a ValueError naming the parameter, the
+    value and the range (repeats are the sweep's to refuse, see :meth:`Table1Sweep.validate`).
+    """
+
+    __slots__ = ["maximum", "max_length"]
+
+    def __init__(self, default=None, *, maximum: int, max_length: int = MAX_GRID_COUNTS,
+                 **params):
+        self.maximum, self.max_length = maximum, max_length
+        super().__init__(default=default, **params)
 
     def _validate(self, val):
         super()._validate(val)
         if val is None:
             return
         bad = [v for v in val if isinstance(v, bool) or not isinstance(v, int | np.integer)
-               or v < 1]
-        if not val or bad:
+               or not 1 <= v <= self.maximum]
+        if not val or bad or len(val) > self.max_length:
             owner = self.owner if isinstance(self.owner, type) else type(self.owner)
             raise ValueError(
                 f"{type(self).__name__} parameter '{owner.__name__}.{self.name}' must be a "
-                f"non-empty list of whole counts of at least 1, not {val!r}."
+                f"list of 1 to {self.max_length} whole counts from 1 to {self.maximum:,}, "
+                f"not {_shortened(val)}."
             )
+
+
+def _shortened(values, shown: int = 8) -> str:
+    """``values`` for a message: its first items and how many more (a pasted list of
+    thousands must not fill the page)."""
+    values = list(values)
+    if len(values) <= shown:
+        return repr(values)
+    return f"[{', '.join(map(str, values[:shown]))}, ... ({len(values):,} counts)]"
 
 
 def available_cores() -> int:
@@ -337,15 +366,18 @@ class Table1Sweep(param.Parameterized):
     """The paper's Table 1 sweep: one PSO run per (particles, iterations, seed)."""
 
     particles = CountList(
-        default=list(PAPER_PARTICLES), item_type=int,
-        doc="Particle counts N_p (rows): whole numbers >= 1.",
+        default=list(PAPER_PARTICLES), item_type=int, maximum=MAX_POPULATION,
+        doc=f"Particle counts N_p (rows): 1 to {MAX_GRID_COUNTS} whole numbers from 1 to "
+        f"{MAX_POPULATION:,} (a swarm's largest).",
     )
     iterations = CountList(
-        default=list(PAPER_ITERATIONS), item_type=int,
-        doc="Iteration counts N_i (columns): whole numbers >= 1.",
+        default=list(PAPER_ITERATIONS), item_type=int, maximum=MAX_ITERATIONS,
+        doc=f"Iteration counts N_i (columns): 1 to {MAX_GRID_COUNTS} whole numbers from 1 to "
+        f"{MAX_ITERATIONS:,} (a run's longest).",
     )
     n_seeds = param.Integer(
-        default=3, bounds=(1, None), softbounds=(1, 20), doc="Seeds (runs) per cell."
+        default=3, bounds=(1, MAX_SEEDS_PER_CELL), softbounds=(1, 20),
+        doc=f"Seeds (runs) per cell, at most {MAX_SEEDS_PER_CELL}.",
     )
     seed = param.Integer(
         default=0,
@@ -395,8 +427,9 @@ class Table1Sweep(param.Parameterized):
         super().__setstate__(state)
         self._stop_event = threading.Event()
 
-    def tasks(self) -> list[dict[str, Any]]:
-        """The (N_p, N_i, seed) tasks, largest first (better load balance)."""
+    def validate(self) -> None:
+        """A ValueError if the grid cannot run (a repeated count, swarm settings that clash
+        with the sweep's or that the swarm refuses)."""
         for name in ("particles", "iterations"):
             values = getattr(self, name)
             if not values or any(v < 1 for v in values):
@@ -407,6 +440,21 @@ class Table1Sweep(param.Parameterized):
         if fixed:
             raise ValueError(f"swarm_settings cannot set {sorted(fixed)}: the sweep sets them")
         ParticleSwarm(**self.swarm_settings)  # reject unknown or invalid settings early
+
+    def n_runs(self) -> int:
+        """Runs of the sweep: cells x seeds."""
+        return len(self.particles) * len(self.iterations) * self.n_seeds
+
+    def evaluations(self) -> tuple[int, int]:
+        """(total, largest single run) objective evaluations, N_p (N_i + 1) per run, counted
+        without building the task list; a ValueError as :meth:`validate`."""
+        self.validate()
+        per_seed = sum(p * (i + 1) for p in self.particles for i in self.iterations)
+        return self.n_seeds * per_seed, max(self.particles) * (max(self.iterations) + 1)
+
+    def tasks(self) -> list[dict[str, Any]]:
+        """The (N_p, N_i, seed) tasks, largest first (better load balance)."""
+        self.validate()
         tasks = [
             {
                 "n_particles": int(n_particles),

@@ -157,3 +157,20 @@ def test_the_old_page_says_whether_its_run_was_going_or_waiting_in_line():
     assert app._running() == ["the optimisation run was waiting in line"]
     view._show_position(SimpleNamespace(position=0))  # a worker took it
     assert app._running() == ["the optimisation run was going"]
+
+
+def test_the_reload_notice_goes_when_the_work_starts_again():
+    from dashboard.page import DashboardApp
+
+    app = DashboardApp()
+    view = app.optimisation_view  # built before the notice
+    app.carried = Claimed({}, ("the optimisation run was going",))
+    app._say_carried()
+    notice = ("The page reloaded while the optimisation run was going, which stopped it: "
+              "press Run to start it again.")
+    assert app.state.message == notice
+    app.table1_view.running = True  # a tab built after the notice: another tab's work
+    assert app.state.message == ""
+    app.state.message = notice  # (the notice again, for the tab built before it)
+    view.running = True
+    assert app.state.message == ""

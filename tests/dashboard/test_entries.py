@@ -256,7 +256,8 @@ def test_the_model_caps_workers_at_the_cores():
         Table1Sweep(workers=0)
 
 
-@pytest.mark.parametrize("typed", ["-5, 0", "2.5", "30, 30", "", "abc"])
+@pytest.mark.parametrize("typed", ["-5, 0", "2.5", "30, 30", "", "abc", "20001",
+                                   ", ".join(map(str, range(1, 22)))])
 def test_particle_lists_are_checked_when_typed(table1_view, typed, caplog_dashboard):
     particles = box(table1_view.settings, "table1-particles")
     kept = particles.value
@@ -265,7 +266,19 @@ def test_particle_lists_are_checked_when_typed(table1_view, typed, caplog_dashbo
     (record,) = refusals(caplog_dashboard)
     message = said(record)
     assert message.startswith("Particle counts N_p (rows): ")
-    assert "whole numbers of at least 1" in message and message.endswith(f"Kept {kept}.")
+    assert "1 to 20 whole numbers from 1 to 20,000" in message
+    assert message.endswith(f"Kept {kept}.")
+
+
+@pytest.mark.parametrize(("name", "typed"), [("n_seeds", "101"), ("n_seeds", "1000000000"),
+                                             ("iterations", "1000001")])
+def test_a_sweep_too_large_to_list_is_refused_when_typed(table1_view, name, typed,
+                                                        caplog_dashboard):
+    entry = box(table1_view.settings, f"table1-{name}")
+    kept = entry.value
+    entry.value = typed
+    assert entry.value == kept and len(refusals(caplog_dashboard)) == 1
+    assert table1_view.sweep.n_runs() <= 20 * 20 * 100
 
 
 def test_particle_lists_take_counts_and_the_model_refuses_bad_items():
@@ -273,7 +286,7 @@ def test_particle_lists_take_counts_and_the_model_refuses_bad_items():
     particles = box(view.settings, "table1-particles")
     particles.value = "[6, 12]"
     assert view.sweep.particles == [6, 12] and particles.value == "6, 12"
-    with pytest.raises(ValueError, match="at least 1"):
+    with pytest.raises(ValueError, match="whole counts from 1 to 20,000"):
         view.sweep.particles = [-5, 0]
     with pytest.raises(TypeError) as error:
         view.sweep.particles = [2.5]
@@ -329,7 +342,7 @@ def test_an_entry_reports_through_its_callback():
     entry = ParamEntry(sweep, "n_seeds", label="Seeds per cell", on_refused=seen.append)
     entry.widget.value = "0"
     assert sweep.n_seeds == 3 and entry.widget.value == "3"
-    assert seen == ["Seeds per cell: 0 refused: out of range. Valid: at least 1. Kept 3."]
+    assert seen == ["Seeds per cell: 0 refused: out of range. Valid: 1 to 100. Kept 3."]
 
 
 # ------------------------------------------------------------------------ quiet numerics

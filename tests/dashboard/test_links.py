@@ -156,9 +156,17 @@ def test_the_tabs_settings_are_written_in_their_own_words_and_restored():
     ("t1_ni", "0", "t1_ni=0: every count must be at least 1 (got 0)"),
     ("t1_a", "0.04", "t1_a=0.04: not one of 0.035, 0.05; kept 0.035"),
     ("pc_a", "1e30", "pc_a=1e30: not one of 0.035, 0.05; kept 0.05"),
-    ("pc_runs", "11", "pc_runs=11: must be at most 10"),
+    ("pc_runs", "11", "pc_runs=11: must be at most 10, not 11; kept 1"),
     ("to_y", "comfort", "to_y=comfort: does not accept 'comfort'"),
     ("to_seed", "-1", "to_seed=-1"),
+    # grids the web process would hang listing (10^9 seeds: 28 x 10^9 tasks), or never run
+    ("t1_seeds", "1000000000", "t1_seeds=1000000000: must be at most 100"),
+    ("t1_np", "99999999999", "t1_np=99999999999: must be a list of 1 to 20 whole counts from "
+     "1 to 20,000, not [99999999999]; kept 30,70,100,300"),
+    ("t1_ni", ",".join(map(str, range(1, 2001))),
+     "t1_ni=1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,1... (8,892 characters): must be a list of "
+     "1 to 20 whole counts from 1 to 1,000,000, not [1, 2, 3, 4, 5, 6, 7, 8, ... (2,000 "
+     "counts)]; kept 30,70,100,300,700,1000,2000"),
 ])
 def test_a_tab_setting_the_page_does_not_offer_is_refused_by_name(key, text, reason):
     state = AppState()

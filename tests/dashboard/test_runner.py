@@ -180,7 +180,8 @@ def test_background_sweep_of_a_real_grid_and_a_bad_grid():
     assert task.join(60)
     update = task.drain()
     assert update.total == 2 and len(update.result.runs) == 2
-    with pytest.raises(ValueError, match="non-empty list of whole counts"):
+    with pytest.raises(ValueError,
+                       match="list of 1 to 20 whole counts from 1 to 20,000, not \\[\\]"):
         Table1Sweep(particles=[], iterations=[3], workers=1)  # refused when set
 
     class FailingSweep(FakeSweep):
