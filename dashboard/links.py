@@ -357,8 +357,7 @@ def reset_state(state: AppState) -> None:
     The objects are updated in place, so every widget bound to them stays bound.
     """
     fresh = AppState()
-    for owner in ("car", "bump", "road", "problem", "pso", "ga", "tradeoff", "nsga", "sweep",
-                  "reading"):
+    for owner in dict.fromkeys(spec.owner for spec in FIELDS if spec.owner):
         obj, new = getattr(state, owner), getattr(fresh, owner)
         change = {
             name: getattr(new, name) for name in obj.param
@@ -367,7 +366,7 @@ def reset_state(state: AppState) -> None:
         }
         if change:
             obj.param.update(**change)
-    for name in ("algorithm", "paper_seeds"):
+    for name in (spec.name for spec in FIELDS if not spec.owner):
         if getattr(state, name) != getattr(fresh, name):
             setattr(state, name, getattr(fresh, name))
 

@@ -227,11 +227,12 @@ class AbandonedSessionWatch:
         self._since = None
         self.stopped_a_run = False
 
-    def stop_if_abandoned(self, run, poller) -> bool:
-        """Stop ``run`` and the page's ``poller`` if the session is abandoned; True if so."""
+    def stop_if_abandoned(self, stop, poller) -> bool:
+        """Call ``stop()`` (the run's) and stop the page's ``poller`` if the session is
+        abandoned; True if so."""
         if not self.abandoned():
             return False
-        run.stop()
+        stop()
         poller.stop()
         self.stopped_a_run = True
         return True
@@ -580,7 +581,7 @@ class OptimisationView(pn.viewable.Viewer):
         run = self._run
         if run is None:
             return
-        if self.running and self._watch.stop_if_abandoned(run, self._poller):
+        if self.running and self._watch.stop_if_abandoned(run.stop, self._poller):
             self.running = False  # a closed or reloaded tab
             return
         update = run.drain()

@@ -54,7 +54,7 @@ RUNNING_LABELS = {
     "Table 1": "the Table 1 sweep", "Paper check": "the paper check",
 }
 """How the notice after a reload names the work the reload stopped (the tabs whose work a
-closed page stops; the paper check has no Stop and finishes unseen)."""
+closed page stops)."""
 
 TAB_VIEWS = {
     "Time domain": TimeDomainView,

@@ -16,7 +16,6 @@ from __future__ import annotations
 import html
 import math
 import threading
-from types import SimpleNamespace
 
 import panel as pn
 import param
@@ -423,9 +422,7 @@ class PaperCheckView(pn.viewable.Viewer):
     def poll(self) -> None:
         """Show the check's progress, and its result once it has finished; stop the check
         of a page that went away."""
-        if self.running and self._watch.stop_if_abandoned(
-            SimpleNamespace(stop=self._stop.set), self._poller
-        ):
+        if self.running and self._watch.stop_if_abandoned(self._stop.set, self._poller):
             self.running = False  # a closed or reloaded tab
             return
         done, total, key = self._progress

@@ -45,11 +45,6 @@ Both maps share one colour scale.
 """
 
 
-def sweep_evaluations(sweep: Table1Sweep) -> tuple[int, int]:
-    """(total, largest single run) objective evaluations of ``sweep``: N_p (N_i + 1) per run."""
-    return sweep.evaluations()
-
-
 def partial_result(sweep: Table1Sweep, runs) -> SweepResult:
     """The statistics of the runs finished so far (cells without a run are NaN)."""
     return SweepResult(
@@ -283,7 +278,7 @@ class Table1View(pn.viewable.Viewer):
     # -- reactions ------------------------------------------------------------------------
     def _on_settings_change(self, *_events) -> None:
         try:
-            total, largest = sweep_evaluations(self.sweep)
+            total, largest = self.sweep.evaluations()
         except ValueError as error:
             self.cost_text.object = f"Invalid grid: {error}"
             return
@@ -306,7 +301,7 @@ class Table1View(pn.viewable.Viewer):
     def request_problem(self) -> str | None:
         """Why this sweep must not start (a readable sentence), or None when it can."""
         try:
-            total, largest = sweep_evaluations(self.sweep)
+            total, largest = self.sweep.evaluations()
         except ValueError as error:
             return f"Cannot run: {error}."
         if largest > self.state.max_evaluations:
@@ -363,7 +358,7 @@ class Table1View(pn.viewable.Viewer):
         task = self._task
         if task is None:
             return
-        if self.running and self._watch.stop_if_abandoned(task, self._poller):
+        if self.running and self._watch.stop_if_abandoned(task.stop, self._poller):
             self.running = False  # a closed or reloaded tab
             return
         update = task.drain()

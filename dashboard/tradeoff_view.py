@@ -176,14 +176,6 @@ class TradeoffView(pn.viewable.Viewer):
     def objectives(self) -> tuple[str, ...]:
         return self.state.tradeoff.names
 
-    # The chosen objectives are the session's (``state.tradeoff``, held in its link).
-    objective_x = property(lambda self: self.state.tradeoff.x,
-                           lambda self, name: setattr(self.state.tradeoff, "x", name))
-    objective_y = property(lambda self: self.state.tradeoff.y,
-                           lambda self, name: setattr(self.state.tradeoff, "y", name))
-    objective_colour = property(lambda self: self.state.tradeoff.colour,
-                                lambda self, name: setattr(self.state.tradeoff, "colour", name))
-
     def _build_widgets(self) -> None:
         select = {"sizing_mode": "stretch_width"}
         self.objective_widgets = pn.Column(
@@ -367,7 +359,7 @@ class TradeoffView(pn.viewable.Viewer):
         run = self._run
         if run is None:
             return
-        if self.running and self._watch.stop_if_abandoned(run, self._poller):
+        if self.running and self._watch.stop_if_abandoned(run.stop, self._poller):
             self.running = False  # a closed or reloaded tab
             return
         update = run.drain()

@@ -200,11 +200,16 @@ class BatchSender:
                         return
 
 
+STARTED = {"kind": "started"}
+"""What a run's or a call's task puts into its progress queue first: it has begun (a run or
+call stopped before this is cancelled unstarted)."""
+
+
 def execute_run(optimizer, problem, channel: str, stop_name: str,
                 publish_period: float = PUBLISH_PERIOD):
     """Run ``optimizer`` on ``problem`` inside a Dask task, publishing progress (worker side).
 
-    Puts ``{"kind": "started"}`` and then :class:`ProgressBatch` objects into the Dask
+    Puts :data:`STARTED` and then :class:`ProgressBatch` objects into the Dask
     ``Queue`` ``channel``; stops when the Dask ``Event`` ``stop_name`` is set. Returns the
     ``OptimizationResult`` (None when stopped before it began).
     """
@@ -213,7 +218,7 @@ def execute_run(optimizer, problem, channel: str, stop_name: str,
     queue, stop = Queue(channel), Event(stop_name)
     if stop.is_set():
         return None
-    queue.put({"kind": "started"})
+    queue.put(STARTED)
     run = optimizer.run(problem)
     finished = threading.Event()
 
@@ -272,10 +277,6 @@ def execute_run(optimizer, problem, channel: str, stop_name: str,
         sender.close()
 
 
-CALL_STARTED = ("started",)
-"""What a call's worker puts into its progress queue first (it has begun)."""
-
-
 CALL_STOPPED = "stopped by its caller"
 """What a call's task returns when its function raised after its stop Event was set (the
 function's way of ending early): the task ends without an error, so a worker logs no
@@ -306,7 +307,7 @@ def _call_with_progress(function, channel: str, args: tuple, kwargs: dict,
     from distributed import Event, Queue
 
     queue = Queue(channel)
-    queue.put(CALL_STARTED)
+    queue.put(STARTED)
     if stop_name is None:
         return function(*args, progress=lambda *values: queue.put(values), **kwargs)
     stop = Event(stop_name)
@@ -409,7 +410,7 @@ class RemoteRun:
             item = self._next_message()
             if item is None:
                 raise StopIteration
-            if isinstance(item, dict) and item.get("kind") == "started":
+            if item == STARTED:
                 self.started = True
                 self._service._forget(self)
                 continue
@@ -542,7 +543,7 @@ class RunService:
             while True:
                 ended = future.done()
                 for values in channel.get(batch=True):
-                    if values == CALL_STARTED:
+                    if values == STARTED:
                         started = True
                     elif progress is not None:
                         progress(*values)

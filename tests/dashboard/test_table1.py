@@ -11,7 +11,6 @@ from dashboard.table1 import (
     color_limits,
     comparison_frame,
     heatmap_data,
-    sweep_evaluations,
 )
 from model.optimise.sweep import PAPER_ITERATIONS, PAPER_PARTICLES, PAPER_TABLE1, Table1Sweep
 
@@ -95,7 +94,7 @@ def test_both_heatmaps_share_one_colour_scale():
 
 def test_a_sweep_above_the_cap_does_not_start():
     view = Table1View(state=AppState(), sweep=Table1Sweep(n_seeds=20, workers=1))
-    total, largest = sweep_evaluations(view.sweep)
+    total, largest = view.sweep.evaluations()
     assert largest == 300 * 2001
     assert total == 20 * sum(p * (i + 1) for p in PAPER_PARTICLES for i in PAPER_ITERATIONS)
     assert not view.start_sweep()

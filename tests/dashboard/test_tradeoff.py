@@ -208,11 +208,10 @@ def test_no_section_without_a_front_or_sensitivity_and_bad_choices_are_refused()
     snapshot = build_snapshot(state)
     assert not any("Trade-off" in str(getattr(p, "object", "")) for p in snapshot.objects)
     view = TradeoffView(state=state)
-    view.objective_y = view.objective_x
+    state.tradeoff.y = state.tradeoff.x
     assert not view.start_run()
     assert "different objectives" in view.message
-    view.objective_y = "rms_sws_random"
-    view.objective_colour = ""
+    state.tradeoff.param.update(y="rms_sws_random", colour="")
     view.optimizer.param.update(population_size=2000, n_generations=1000)
     assert not view.start_run()
     assert "above this server's cap" in view.message
