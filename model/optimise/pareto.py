@@ -48,10 +48,21 @@ import numpy as np
 import param
 
 from .front import ParetoFront, non_dominated
-from .optimizer import RunControl, Seed
+from .optimizer import MAX_ITERATIONS, RunControl, Seed
 from .pareto_result import HypervolumeReference, ParetoProgress, ParetoResult
 from .problem import as_design_batch, check_bounds
 from .run import STOP_REASONS, generator_from_seed
+
+MAX_PARETO_POPULATION = 3_000
+"""Largest NSGA-II population. Rank-and-crowding survival sorts parents and offspring
+pairwise, so a generation's time and memory grow with the square of the population; measured
+(2 cores): 1,000 / 2,000 / 3,000 / 5,000 / 20,000 members took 0.08 / 0.17 / 0.33 / 0.8-1.2 /
+~15 s per generation and +23 / +77 / +188 / +435 / +6,600 MB. A run stops between
+generations, so 3,000 keeps Stop within about 0.3 s and a run within the 512 MB budget;
+20,000 x 2 generations took 47 s and 6.9 GB."""
+
+MAX_REFERENCE_DESIGNS = 100_000
+"""Most Sobol points for the hypervolume reference (one batch of evaluations at the start)."""
 
 __all__ = ["NSGA2", "ParetoOptimizer", "ParetoProgress", "ParetoResult", "ParetoRun",
            "HypervolumeReference"]
@@ -295,12 +306,14 @@ class ParetoOptimizer(RunControl, param.Parameterized):
         "recorded), or None (a fresh seed is drawn and recorded in the result's settings).",
     )
     n_generations = param.Integer(
-        default=200, bounds=(1, None), softbounds=(10, 1000), doc="Generations after the first."
+        default=200, bounds=(1, MAX_ITERATIONS), softbounds=(10, 1000),
+        doc=f"Generations after the first (at most {MAX_ITERATIONS:,}, as any run).",
     )
     reference_designs = param.Integer(
-        default=1024, bounds=(2, None), softbounds=(64, 4096),
+        default=1024, bounds=(2, MAX_REFERENCE_DESIGNS), softbounds=(64, 4096),
         doc="Sobol points over the bounds whose feasible objectives fix the hypervolume's "
-        "ideal and reference points (evaluated once at the start, not counted).",
+        f"ideal and reference points (evaluated once at the start, not counted; at most "
+        f"{MAX_REFERENCE_DESIGNS:,}).",
     )
     chunk_seconds = param.Number(
         default=0.05, bounds=(0.001, 1.0), softbounds=(0.01, 0.1),
@@ -328,8 +341,9 @@ class NSGA2(ParetoOptimizer):
     algorithm = "nsga2"
 
     population_size = param.Integer(
-        default=100, bounds=(4, None), softbounds=(20, 500),
-        doc="Population size (and offspring per generation).",
+        default=100, bounds=(4, MAX_PARETO_POPULATION), softbounds=(20, 500),
+        doc=f"Population size (and offspring per generation), 4..{MAX_PARETO_POPULATION:,} "
+        "(the survival's sorting grows with its square).",
     )
 
     def _make_algorithm(self, n_var: int, n_obj: int, rng: np.random.Generator):

@@ -13,7 +13,7 @@ from scipy.integrate import quad
 
 from model.optimise.front import ParetoFront
 from model.optimise.objectives import MultiEvaluation, default_objectives
-from model.optimise.pareto import NSGA2, ParetoResult
+from model.optimise.pareto import MAX_PARETO_POPULATION, NSGA2, ParetoResult
 from model.optimise.problem import SuspensionProblem
 from model.optimise.pso import ParticleSwarm
 from model.optimise.road_kernel import road_variances
@@ -224,7 +224,7 @@ class SlowProblem:
 
 def test_stop_is_checked_between_evaluation_chunks_of_one_generation():
     problem = SlowProblem()
-    optimizer = NSGA2(population_size=4000, n_generations=5, seed=0)
+    optimizer = NSGA2(population_size=MAX_PARETO_POPULATION, n_generations=5, seed=0)
     run = optimizer.run(problem)
     run._chunk = 100  # the first step: the reference set, then generation 0, in chunks of 100
     problem.block = True

@@ -12,9 +12,10 @@ import pytest
 
 from model.optimise.ga import GeneticAlgorithm
 from model.optimise.optimizer import MAX_POPULATION
+from model.optimise.pareto import MAX_PARETO_POPULATION, NSGA2
 from model.optimise.problem import FunctionProblem, SuspensionProblem
 from model.optimise.pso import ParticleSwarm
-from model.optimise.run import SNAPSHOT_BUDGET
+from model.optimise.run import MAX_RUN_MEMORY, SNAPSHOT_BUDGET
 
 
 def slow_sphere(X):
@@ -83,12 +84,33 @@ def test_a_long_run_keeps_bounded_memory():
         lambda: ParticleSwarm(n_particles=MAX_POPULATION + 1),
         lambda: GeneticAlgorithm(population_size=MAX_POPULATION + 1),
         lambda: ParticleSwarm(n_iterations=10_000_000),
+        lambda: NSGA2(population_size=MAX_PARETO_POPULATION + 1),
+        lambda: NSGA2(n_generations=10_000_000),
+        lambda: NSGA2(reference_designs=10**9),
     ],
-    ids=["particles", "population", "iterations"],
+    ids=["particles", "population", "iterations", "nsga2-population", "nsga2-generations",
+         "nsga2-reference"],
 )
 def test_settings_that_would_pin_a_machine_are_refused(make):
     with pytest.raises(ValueError):
         make()
+
+
+def test_a_generation_of_the_largest_nsga2_population_fits_the_run_memory_budget():
+    # survival sorts pairwise: 20,000 members took 47 s and 6.9 GB for 2 generations
+    problem = SuspensionProblem(objectives=("max_dtl_bump", "rms_sws_random"))
+    optimizer = NSGA2(population_size=MAX_PARETO_POPULATION, n_generations=1000, seed=0)
+    run = optimizer.run(problem)
+    tracemalloc.start()
+    try:
+        next(iter(run))  # generation 0
+        next(iter(run))  # generation 1: one whole survival of parents and offspring
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    run.stop()
+    assert not run.advance() and run.stop_reason == "stopped"
+    assert peak < MAX_RUN_MEMORY, f"{peak / 1e6:.0f} MB for one generation"
 
 
 def test_elites_beyond_half_the_population_are_refused():
@@ -98,7 +120,6 @@ def test_elites_beyond_half_the_population_are_refused():
 
 def test_every_allowed_setting_fits_the_memory_limit_and_the_estimate_bounds_a_run():
     from model.optimise.optimizer import MAX_ITERATIONS
-    from model.optimise.run import MAX_RUN_MEMORY
 
     problem = SuspensionProblem()
     widest = ParticleSwarm(n_particles=MAX_POPULATION, n_iterations=MAX_ITERATIONS)
