@@ -560,7 +560,8 @@ class OptimisationView(pn.viewable.Viewer):
     @property
     def waiting_in_line(self) -> bool:
         """Whether the last run was waiting for a free worker when its page last looked
-        (so a run stopped unstarted, for a closed page, is named as waiting)."""
+        (so a run stopped unstarted, for a closed page, is named as waiting); a run that
+        has sent progress is not."""
         return self._shown_position > 0
 
     def _show_position(self, run: BackgroundRun) -> None:
@@ -589,6 +590,7 @@ class OptimisationView(pn.viewable.Viewer):
             if self.running:
                 self._show_position(run)
             return
+        self._shown_position = 0  # it has produced something: it is out of the line
         with pn.io.hold():
             if update.iterations.size:
                 self.convergence.stream(update, self._run_objective)

@@ -157,6 +157,14 @@ def test_the_old_page_says_whether_its_run_was_going_or_waiting_in_line():
     assert app._running() == ["the optimisation run was waiting in line"]
     view._show_position(SimpleNamespace(position=0))  # a worker took it
     assert app._running() == ["the optimisation run was going"]
+    # a run seen waiting whose progress then arrives (flushes with progress do not ask for
+    # the position again: the CI run of a theme switch mid-run caught "was waiting in line")
+    view._show_position(SimpleNamespace(position=1))
+    empty = np.array([], dtype=float)
+    progress = SimpleNamespace(empty=False, iterations=empty, latest=None, finished=False)
+    view._run = SimpleNamespace(drain=lambda: progress, stop=lambda: None)
+    view.flush()
+    assert app._running() == ["the optimisation run was going"]
 
 
 def test_the_reload_notice_goes_when_the_work_starts_again():
